@@ -9,6 +9,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+from dataclasses import dataclass
 from pathlib import Path
 
 import cv2
@@ -374,16 +375,72 @@ def save_scene(scene: Scene, path: str | os.PathLike[str]) -> Path:
     return folder
 
 
-def scene_content_hash(path: str | os.PathLike[str]) -> str:
-    """SHA-256 over the scene folder's format files, in a fixed order (hex)."""
-    folder = Path(path)
-    digest = hashlib.sha256()
-    for name in SCENE_FILES:
-        file = folder / name
-        if file.is_file():
-            digest.update(name.encode())
-            digest.update(file.read_bytes())
-    return digest.hexdigest()
+CONTENT_HASH_VERSION = b"grasplab.scene-content/1"
+
+
+@dataclass(frozen=True)
+class SceneIdentity:
+    """Who a scene is, for the label store and training: one definition for every caller.
+
+    Attributes:
+        name: the ``name`` field of scene.json (or of the .npz's scene_json): the key of
+            the scene in a label store, whatever folder, file or catalogue name it was
+            opened by.
+        content_hash: SHA-256 (hex) over the decoded content (scene.json fields, RGB,
+            depth in metres, segmentation). It does not depend on the container: an
+            ``.npz`` and its folder twin holding the same data have the same hash.
+        path: the folder or ``.npz`` the scene was read from, None for a scene in memory.
+    """
+
+    name: str
+    content_hash: str
+    path: Path | None = None
+
+
+def scene_content_hash(scene: Scene | str | os.PathLike[str], scenes_dir: Path | None = None) -> str:
+    """The content hash of a scene, a scene folder, an ``.npz`` or a shipped scene name.
+
+    See :class:`SceneIdentity`: the hash is over the decoded content, so the same data in a
+    folder and in an ``.npz`` hash the same.
+    """
+    return scene_identity(scene, scenes_dir).content_hash
+
+
+def scene_identity(
+    scene: Scene | str | os.PathLike[str], scenes_dir: Path | None = None, path: Path | None = None
+) -> SceneIdentity:
+    """The identity (store name and content hash) of a scene.
+
+    Args:
+        scene: a loaded Scene, a scene folder, a native ``.npz`` or a catalogue name
+            (looked up as :func:`resolve_scene` does).
+        scenes_dir: where catalogue names are looked up before the shipped scenes.
+        path: for a loaded Scene, the folder or file it was read from (kept in the record).
+
+    Raises:
+        SceneFormatError: the scene cannot be found or does not load.
+    """
+    if not isinstance(scene, Scene):
+        path = resolve_scene(scene, scenes_dir)
+        scene = load_npz(path) if path.suffix == ".npz" else load_scene(path)
+    digest = hashlib.sha256(CONTENT_HASH_VERSION)
+    fields = json.dumps(scene_json_dict(scene), sort_keys=True, separators=(",", ":"))
+    _hash_part(digest, b"scene.json", fields.encode())
+    _hash_part(digest, b"rgb", np.ascontiguousarray(scene.rgb, dtype=np.uint8))
+    _hash_part(digest, b"depth", np.ascontiguousarray(np.nan_to_num(scene.depth, nan=0.0), dtype=np.float32))
+    if scene.segmentation is not None:
+        _hash_part(digest, b"segmentation", np.ascontiguousarray(scene.segmentation, dtype=np.int32))
+    return SceneIdentity(scene.name, digest.hexdigest(), None if path is None else Path(path))
+
+
+def _hash_part(digest: hashlib._Hash, label: bytes, data: bytes | np.ndarray) -> None:
+    """Add one labelled, length-prefixed part (with shape for arrays) to the digest."""
+    if isinstance(data, np.ndarray):
+        label += f":{data.dtype.str}:{data.shape}".encode()
+        data = data.tobytes()
+    digest.update(len(label).to_bytes(4, "little") + label)
+    digest.update(len(data).to_bytes(8, "little"))
+    digest.update(data)
 
 
 # --------------------------------------------------------------------------- npz

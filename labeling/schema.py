@@ -8,6 +8,8 @@ Version history:
 
 - 1: ``scenes``, ``candidates`` and the append-only ``events`` log.
 - 2: the ``resume`` table (last selection and filter state per labeler and scene).
+- 3: ``scenes.source``, the folder or ``.npz`` a scene was last registered from
+  (NULL when unknown), so training finds scenes that are not under a scenes root.
 """
 
 from __future__ import annotations
@@ -81,8 +83,10 @@ _V2 = (
     )""",
 )
 
+_V3 = ("ALTER TABLE scenes ADD COLUMN source TEXT",)
+
 # MIGRATIONS[v - 1] takes the schema from version v - 1 to v.
-MIGRATIONS: tuple[tuple[str, ...], ...] = (_V1, _V2)
+MIGRATIONS: tuple[tuple[str, ...], ...] = (_V1, _V2, _V3)
 SCHEMA_VERSION = len(MIGRATIONS)
 
 

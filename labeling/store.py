@@ -36,13 +36,16 @@ from collections.abc import Iterable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, NamedTuple
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 import numpy.typing as npt
 
 from labeling.errors import LabelStoreError, LabelValueError, SchemaVersionError
 from labeling.schema import LABEL_VALUES, SCHEMA_VERSION, SOURCES, migrate, read_version
+
+if TYPE_CHECKING:
+    from core.scene_io import SceneIdentity
 
 logger = logging.getLogger(__name__)
 
@@ -175,11 +178,15 @@ class ResumeState:
 
 @dataclass(frozen=True)
 class SceneRecord:
-    """A registered scene: its name, the content hash of its files and its candidate count."""
+    """A registered scene: its name, content hash (core.scene_io.SceneIdentity), candidate count.
+
+    ``source`` is the folder or ``.npz`` it was last registered from, None when unknown.
+    """
 
     name: str
     content_hash: str
     n_candidates: int
+    source: str | None = None
 
 
 @dataclass(frozen=True)
@@ -390,40 +397,57 @@ class LabelStore:
 
     # ------------------------------------------------------------------ scenes and candidates
 
-    def register_scene(self, name: str, content_hash: str) -> bool:
+    def register_scene(self, name: str, content_hash: str, source: str | os.PathLike[str] | None = None) -> bool:
         """Register a scene, or update its content hash; return True if the hash changed.
+
+        Use the name and hash of ``core.scene_io.scene_identity`` (see
+        :meth:`register_identity`). ``source``, the folder or ``.npz`` the scene was read
+        from, is remembered (when given) so that training can find it again.
 
         A changed hash is logged: labels point at candidate keys, which are a function
         of the scene's content, so a changed scene may leave labels on stale keys.
         """
         _check_name("scene", name)
         _check_name("content_hash", content_hash)
+        source_text = None if source is None else str(Path(source).resolve())
         with self._write() as conn:
             row = conn.execute("SELECT content_hash FROM scenes WHERE name = ?", (name,)).fetchone()
             if row is None:
                 conn.execute(
-                    "INSERT INTO scenes (name, content_hash, registered_at) VALUES (?, ?, ?)",
-                    (name, content_hash, time.time()),
+                    "INSERT INTO scenes (name, content_hash, registered_at, source) VALUES (?, ?, ?, ?)",
+                    (name, content_hash, time.time(), source_text),
                 )
                 return False
+            if source_text is not None:
+                conn.execute("UPDATE scenes SET source = ? WHERE name = ?", (source_text, name))
             if row[0] == content_hash:
                 return False
             conn.execute("UPDATE scenes SET content_hash = ? WHERE name = ?", (content_hash, name))
         logger.warning("%s: scene %r changed content (hash %s -> %s)", self.path, name, row[0], content_hash)
         return True
 
+    def register_identity(self, identity: SceneIdentity) -> bool:
+        """Register a scene by its ``core.scene_io.SceneIdentity`` (name, content hash, source path)."""
+        return self.register_scene(identity.name, identity.content_hash, identity.path)
+
     def scenes(self) -> list[SceneRecord]:
         """Every registered scene, by name."""
         with self._read() as conn:
             rows = conn.execute(
-                "SELECT s.name, s.content_hash, (SELECT COUNT(*) FROM candidates c WHERE c.scene = s.name) "
-                "FROM scenes s ORDER BY s.name"
+                "SELECT s.name, s.content_hash, (SELECT COUNT(*) FROM candidates c WHERE c.scene = s.name), "
+                "s.source FROM scenes s ORDER BY s.name"
             ).fetchall()
-        return [SceneRecord(name, content_hash, count) for name, content_hash, count in rows]
+        return [SceneRecord(name, content_hash, count, source) for name, content_hash, count, source in rows]
 
     def scene(self, name: str) -> SceneRecord | None:
         """The registered scene of that name, or None."""
-        return next((s for s in self.scenes() if s.name == name), None)
+        with self._read() as conn:
+            row = conn.execute(
+                "SELECT s.name, s.content_hash, (SELECT COUNT(*) FROM candidates c WHERE c.scene = s.name), "
+                "s.source FROM scenes s WHERE s.name = ?",
+                (name,),
+            ).fetchone()
+        return None if row is None else SceneRecord(*row)
 
     def add_candidates(self, scene: str, planner: str, grasps: object) -> int:
         """Store (or update) the geometry of candidates; return how many were written.

@@ -1,10 +1,11 @@
 """Training sets from a label store: features recomputed from each scene for its labeled keys.
 
 The store keeps labels and geometry, not features, so a training set always uses the
-current feature code: each scene is loaded from its folder and
+current feature code: each scene is loaded from its folder or ``.npz`` and
 ``core.planners.edge_pairs.features_for_keys`` recomputes the features of the stored
-keys. Scene folders are found by name under the given roots, then among the shipped
-scenes (``static_scenes/``).
+keys. Scenes are found by their identity's name (``core.scene_io.scene_identity``): at
+the path the store recorded, then under the given roots, then among the shipped scenes
+(``static_scenes/``).
 
 Arrays (``np.savez``, no pickles):
 
@@ -47,42 +48,59 @@ def _default_roots() -> list[Path]:
     return [static_scenes_dir()]
 
 
-def find_scene_dir(name: str, roots: Sequence[str | os.PathLike[str]] = ()) -> Path:
-    """The folder of the scene called ``name``: ``root/name`` or a folder whose scene.json says so.
+def find_scene_source(
+    name: str, roots: Sequence[str | os.PathLike[str]] = (), recorded: str | os.PathLike[str] | None = None
+) -> Path:
+    """The folder or ``.npz`` of the scene called ``name`` (its scene.json ``name``).
 
-    Searches ``roots`` in order, then the shipped scenes. Raises LabelValueError if none matches.
+    Tries ``recorded`` (the path the store remembers) first, then under ``roots`` in order
+    and the shipped scenes: ``root/name``, ``root/name.npz``, then any folder or ``.npz``
+    whose scene.json says ``name``. Raises LabelValueError if none matches.
     """
+    if recorded is not None and _source_name(Path(recorded)) == name:
+        return Path(recorded)
     search = [Path(r) for r in roots] + _default_roots()
     for root in search:
-        if (root / name / SCENE_JSON).is_file():
-            return root / name
+        for candidate in (root / name, root / f"{name}.npz"):
+            if _source_name(candidate) == name:
+                return candidate
     for root in search:
-        for scene_json in [root / SCENE_JSON, *sorted(root.glob(f"*/{SCENE_JSON}"))]:
-            if scene_json.is_file() and _json_name(scene_json) == name:
-                return scene_json.parent
-    raise LabelValueError(f"scene: no folder for scene {name!r} under {[str(r) for r in search]}")
+        for candidate in [root, *sorted(root.glob("*/")), *sorted(root.glob("*.npz"))]:
+            if _source_name(candidate) == name:
+                return candidate
+    raise LabelValueError(f"scene: no folder or .npz for scene {name!r} under {[str(r) for r in search]}")
 
 
-def _json_name(scene_json: Path) -> str | None:
+find_scene_dir = find_scene_source  # the name before .npz scenes were found too
+
+
+def _source_name(path: Path) -> str | None:
+    """The scene.json ``name`` of a scene folder or native ``.npz``; None if it is neither."""
     try:
-        data = json.loads(scene_json.read_text(encoding="utf-8"))
-    except (OSError, ValueError):
+        if path.is_dir():
+            text = (path / SCENE_JSON).read_text(encoding="utf-8")
+        elif path.suffix == ".npz" and path.is_file():
+            with np.load(path, allow_pickle=False) as arrays:
+                text = str(arrays["scene_json"])
+        else:
+            return None
+        data = json.loads(text)
+    except (OSError, ValueError, KeyError):
         return None
-    return data.get("name") if isinstance(data, dict) else None
+    value = data.get("name") if isinstance(data, dict) else None
+    return value if isinstance(value, str) else None
 
 
 def _scene_features(
-    name: str, folder: Path, keys: list[str], planner_config: object | None
+    name: str, scene: object, source: Path, keys: list[str], planner_config: object | None
 ) -> tuple[dict[str, npt.NDArray[np.float32]], tuple[str, ...]]:
     """Features per key recomputed for one scene, and the feature names."""
     from core.planners.edge_pairs import features_for_keys
-    from core.scene_io import load_scene
 
-    scene = load_scene(folder)
     try:
         grasps = features_for_keys(scene, keys, planner_config)
     except ValueError as exc:  # a key that no longer fits the scene: say which scene
-        raise LabelValueError(f"scene {name!r} ({folder}): {exc}") from None
+        raise LabelValueError(f"scene {name!r} ({source}): {exc}") from None
     features = np.asarray(grasps.features, dtype=np.float32)
     by_key = {str(k): features[i] for i, k in enumerate(grasps.keys)}
     missing = [k for k in keys if k not in by_key]
@@ -105,7 +123,7 @@ def training_arrays(
     scenes_root : folder(s) to find scene folders in, before the shipped scenes.
     sources : label sources to train on (default human and sim; see TRAINING_SOURCES).
     """
-    from core.scene_io import scene_content_hash
+    from core.scene_io import load_any, scene_identity
 
     roots = [] if scenes_root is None else [scenes_root] if isinstance(scenes_root, str | os.PathLike) else list(scenes_root)
     names = [s.name for s in store.scenes()] if scenes is None else list(scenes)
@@ -123,10 +141,11 @@ def training_arrays(
         labels = {k: r for k, r in store.current_label_records(name).items() if r.source in sources}
         if not labels:
             continue
-        folder = find_scene_dir(name, roots)
-        if scene_content_hash(folder) != record.content_hash:
-            logger.warning("scene %r: %s differs from the labeled content; keys may be stale", name, folder)
-        features, names_here = _scene_features(name, folder, sorted(labels), planner_config)
+        source = find_scene_source(name, roots, record.source)
+        scene = load_any(source)
+        if scene_identity(scene).content_hash != record.content_hash:
+            logger.warning("scene %r: %s differs from the labeled content; keys may be stale", name, source)
+        features, names_here = _scene_features(name, scene, source, sorted(labels), planner_config)
         if feature_names is not None and names_here != feature_names:
             raise LabelValueError(f"scene {name!r}: feature_names differ from the previous scenes'")
         feature_names = names_here

@@ -24,7 +24,6 @@ key, trial), so the labels are the same for any number of workers.
 
 from __future__ import annotations
 
-import hashlib
 import logging
 import os
 import sys
@@ -173,14 +172,6 @@ def run_candidate_trials(
 # ---------------------------------------------------------------------- driver side
 
 
-def _content_hash(path: Path) -> str:
-    from core.scene_io import scene_content_hash
-
-    if path.is_dir():
-        return scene_content_hash(path)
-    return hashlib.sha256(path.read_bytes()).hexdigest()
-
-
 def _chunks(items: list[Any], size: int) -> Iterator[list[Any]]:
     for start in range(0, len(items), size):
         yield items[start : start + size]
@@ -200,7 +191,7 @@ def simlabel_scenes(scenes: list[str], db: str | os.PathLike[str], config: SimLa
     """
     from core.grasps import Prefilter
     from core.planners.edge_pairs import PLANNER_NAME, plan
-    from core.scene_io import load_any, resolve_scene
+    from core.scene_io import load_any, resolve_scene, scene_identity
     from labeling.store import LabelStore
 
     config = config or SimLabelConfig()
@@ -215,7 +206,7 @@ def simlabel_scenes(scenes: list[str], db: str | os.PathLike[str], config: SimLa
                 path = resolve_scene(scene_arg)
                 scene = load_any(scene_arg)
                 grasps = plan(scene, seed=config.seed)
-                store.register_scene(scene.name, _content_hash(path))
+                store.register_identity(scene_identity(scene, path=path))
                 store.add_candidates(scene.name, PLANNER_NAME, grasps)
                 order = [i for i in grasps.order() if grasps.prefilter[i] == Prefilter.OK]
                 if config.limit is not None:

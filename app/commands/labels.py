@@ -146,15 +146,14 @@ def redo(db: Positional[Path], labeler: str, scene: str) -> int:
 
 
 def _scene_name(scene: str) -> str:
-    """A scene folder's name from its scene.json, or ``scene`` itself when it is a name."""
-    folder = Path(scene)
-    scene_json = folder / "scene.json"
-    if folder.is_dir() and scene_json.is_file():
-        data = json_module.loads(scene_json.read_text(encoding="utf-8"))
-        if isinstance(data, dict) and isinstance(data.get("name"), str):
-            return data["name"]
-        return folder.name
-    return scene
+    """The store name of a scene folder, ``.npz`` or catalogue name; ``scene`` itself otherwise."""
+    from core.errors import SceneFormatError
+    from core.scene_io import scene_identity
+
+    try:
+        return scene_identity(scene).name
+    except SceneFormatError:
+        return scene
 
 
 def label(

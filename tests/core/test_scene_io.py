@@ -19,6 +19,7 @@ from core.scene_io import (
     save_npz,
     save_scene,
     scene_content_hash,
+    scene_identity,
 )
 from tests.utils import box_scene
 
@@ -100,6 +101,44 @@ def test_content_hash_changes_with_content(tmp_path: Path, scene: Scene) -> None
         )
     )
     assert c != a
+
+
+def test_an_npz_and_its_folder_twin_have_one_identity(tmp_path: Path, scene: Scene) -> None:
+    folder = save_scene(scene, tmp_path / "twin")
+    from_folder = load_scene(folder)  # depth quantised to millimetres, as on disk
+    npz = save_npz(from_folder, tmp_path / "twin.npz")
+    by_folder, by_npz = scene_identity(folder), scene_identity(npz)
+    assert by_folder.name == by_npz.name == scene.name
+    assert by_folder.content_hash == by_npz.content_hash
+    assert (by_folder.path, by_npz.path) == (folder, npz)
+    assert scene_identity(from_folder).content_hash == by_folder.content_hash and scene_identity(from_folder).path is None
+    # the folder twin of an .npz holds the same data again
+    again = save_scene(load_npz(npz), tmp_path / "again")
+    assert scene_content_hash(again) == by_folder.content_hash
+
+
+def test_identity_hash_follows_content_not_container(tmp_path: Path, scene: Scene) -> None:
+    base = scene_identity(load_scene(save_scene(scene, tmp_path / "a")))
+    depth = load_scene(tmp_path / "a").depth.copy()
+    depth[5, 5] += 0.001
+    moved = load_scene(tmp_path / "a").with_depth(depth)
+    assert scene_identity(moved).content_hash != base.content_hash
+    renamed = Scene(name="other", rgb=moved.rgb, depth=load_scene(tmp_path / "a").depth, K=moved.K,
+                    T_world_cam=moved.T_world_cam, table_z=moved.table_z, T_world_robot=moved.T_world_robot,
+                    segmentation=moved.segmentation, objects=moved.objects, depth_scale=moved.depth_scale)
+    other = scene_identity(renamed)
+    assert other.name == "other" and other.content_hash != base.content_hash
+    # an unquantised .npz differs from its (quantised) folder twin: the data differ
+    exact = scene.with_depth(scene.depth + np.float32(0.0003))
+    assert scene_content_hash(save_npz(exact, tmp_path / "x.npz")) != scene_content_hash(save_scene(exact, tmp_path / "x"))
+
+
+def test_identity_of_a_catalogue_name_is_the_shipped_folder() -> None:
+    identity = scene_identity("single_000")
+    assert identity.name == "single_000"
+    assert identity.path == resolve_scene("single_000")
+    assert identity.content_hash == scene_content_hash(resolve_scene("single_000"))
+    assert len(identity.content_hash) == 64
 
 
 # --------------------------------------------------------------------------- bad variants

@@ -10,7 +10,7 @@ import pytest
 
 from core.planners.edge_pairs import PlannerConfig, plan
 from core.ranking import load_model
-from core.scene_io import load_any, resolve_scene, scene_content_hash
+from core.scene_io import load_any, resolve_scene, save_npz, scene_content_hash, scene_identity
 from labeling.rules import segmentation_labels
 from labeling.store import LabelStore
 from labeling.train import TrainingDataError, model_path_for, train_from_store
@@ -58,3 +58,22 @@ def test_two_scenes_train_and_save_beside_the_store(tmp_path: Path, config: Plan
     assert {row.ranker for row in result.rows} == {"ndcg", "pairwise", "pointwise", "heuristic"}
     assert result.selected == "ndcg" and result.model_path == model_path_for(db) == tmp_path / "labels.model.json"
     assert type(load_model(result.model_path)).__name__ == "NDCGRankSVM"
+
+
+def test_an_npz_scene_labeled_by_identity_trains(tmp_path: Path, config: PlannerConfig) -> None:
+    """The browser's .npz case: registered by scene_identity from a file outside any scenes root."""
+    (tmp_path / "elsewhere").mkdir()
+    npz = save_npz(load_any("single_000"), tmp_path / "elsewhere" / "capture.npz")
+    db = tmp_path / "labels.sqlite"
+    with LabelStore(db) as store:
+        scene = load_any(npz)
+        identity = scene_identity(scene, path=npz)
+        store.register_identity(identity)
+        assert store.scene("single_000").source == str(npz.resolve())
+        grasps = plan(scene, config, seed=0)
+        store.add_candidates(identity.name, grasps.planner, grasps)
+        labels = segmentation_labels(scene, grasps, config.gripper.optimal_width)
+        store.label_many(identity.name, dict(zip(grasps.keys.tolist(), labels.tolist())), "rule", "human")
+        label_scene(store, "single_002", config)
+        result = train_from_store(store, config)
+    assert result.n_scenes == 2 and result.n_candidates > 0

@@ -11,11 +11,11 @@ import pytest
 from app.cli import run
 from core.grasps import GraspSet
 from core.planners.edge_pairs import plan
-from core.scene_io import load_scene, save_scene, scene_content_hash
+from core.scene_io import load_scene, save_npz, save_scene, scene_content_hash
 from labeling.errors import LabelValueError
 from labeling.export import export_training, export_training_arrays
 from labeling.store import LabelStore
-from labeling.training_set import find_scene_dir
+from labeling.training_set import find_scene_dir, find_scene_source
 from tests.utils import box_scene
 
 BOX_SIZES = {"box_a": 0.05, "box_b": 0.04}  # m
@@ -88,8 +88,18 @@ def test_auto_labels_can_be_included_on_request(labeled) -> None:
 def test_scene_folders_are_found_by_name_in_scene_json(tmp_path: Path) -> None:
     folder = save_scene(box_scene(name="renamed"), tmp_path / "some_folder")
     assert find_scene_dir("renamed", [tmp_path]) == folder
-    with pytest.raises(LabelValueError, match="no folder for scene 'ghost'"):
+    with pytest.raises(LabelValueError, match=r"no folder or \.npz for scene 'ghost'"):
         find_scene_dir("ghost", [tmp_path])
+
+
+def test_npz_scenes_are_found_by_name_and_by_recorded_path(tmp_path: Path) -> None:
+    npz = save_npz(box_scene(name="in_a_file"), tmp_path / "capture.npz")
+    assert find_scene_source("in_a_file", [tmp_path]) == npz
+    elsewhere = save_npz(box_scene(name="far"), tmp_path / "far.npz")
+    assert find_scene_source("far", [], recorded=elsewhere) == elsewhere
+    # a recorded path that now holds another scene is not taken
+    with pytest.raises(LabelValueError, match="'far'"):
+        find_scene_source("far", [], recorded=npz)
 
 
 def test_cli_npz_export(labeled, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
