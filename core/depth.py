@@ -11,12 +11,28 @@ Conventions shared by every function here:
 - No function writes into its input array; outputs never share memory with the input.
 - Pixels outside the image count as invalid (windows shrink at the border).
 
-Median that ignores invalid pixels (``median_filter_valid``): the output at a pixel is the median
-of the *valid* depths inside the ``size × size`` window centred on it. With an even number n of
-valid values it is the lower middle one (the (n/2)-th smallest; ``np.nanquantile(...,
+Median that ignores invalid pixels (``median_filter_valid``): the output at a *valid* pixel is
+the median of the valid depths inside the ``size × size`` window centred on it. With an even
+number n of valid values it is the lower middle one (the (n/2)-th smallest; ``np.nanquantile(...,
 method="lower")``), so every output is a depth that occurs in its window: across an object's
-edge the filter never invents a depth halfway between object and table. A pixel whose window
-holds no valid value stays invalid. The fast implementation works on depths quantised to
+edge the filter never invents a depth halfway between object and table. An *invalid* pixel
+stays invalid, whatever its window holds: holes are left to the row-wise fill.
+
+Why holes are not closed by the median. Seed 001 §3.3.1 says: "First a median filter was
+applied to fill in any tiny holes in the depth map. [...] A median filter of 7x7 size was used
+to obtain very smooth depth values, while still preserving edges", and then: "To fix the blank
+areas after median filtering, the depth values were interpolated horizontally line-by-line, so
+that for each gap in the depth map, the bordering depth value that was further away was used
+for all the points in the gap. This leads to strong preservation of edges". So the seed lets the
+median close tiny holes. We do not (issue 11, part 2): the holes at object outlines are
+occlusion shadows on the table, and a median that fills an invalid pixel from whatever valid
+neighbours its window holds writes the *object's* depth into the shadow next to it, so every
+near edge grew by up to ``size // 2`` (3) px before the far-side fill ran. Leaving every hole to
+:func:`fill_far_side` keeps the edge where the sensor saw it, and costs the seed's tiny holes
+nothing that matters: a hole inside a smooth surface gets the farther of its two (already
+median-filtered) row neighbours, which is that surface's depth to within its noise.
+
+The fast implementation works on depths quantised to
 ``quantum`` (1 mm by default, the unit of ``depth.png`` at the default ``depth_scale``): it
 equals :func:`median_filter_valid_reference` applied to the quantised depths, hence differs
 from the reference on the raw depths by at most ``quantum / 2``. Depths read from a
@@ -162,15 +178,16 @@ def median_filter_valid_reference(
 ) -> npt.NDArray[np.float32]:
     """Straightforward median ignoring invalid pixels: lower median over a NaN-padded window.
 
-    ``np.nanquantile(window, 0.5, method="lower")`` for every pixel. Slow (it materialises every
-    window); the specification that the fast :func:`median_filter_valid` is tested against.
+    ``np.nanquantile(window, 0.5, method="lower")`` for every valid pixel; invalid pixels stay
+    NaN (see the module docstring). Slow (it materialises every window); the specification that
+    the fast :func:`median_filter_valid` is tested against.
 
     Parameters:
         depth: (H, W) float metres; NaN or <= 0 is invalid.
         size: odd window side in pixels.
 
     Returns:
-        (H, W) float32 metres; NaN where the window holds no valid depth.
+        (H, W) float32 metres; NaN exactly where ``depth`` is invalid.
     """
     _check_size(size)
     values = _as_depth(depth)
@@ -180,6 +197,7 @@ def median_filter_valid_reference(
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN windows stay NaN
         median = np.nanquantile(windows, 0.5, axis=(2, 3), method="lower")
+    median[np.isnan(values)] = np.nan  # holes are left to the fill (module docstring)
     return median.astype(np.float32)
 
 
@@ -188,10 +206,12 @@ def median_filter_valid(
     size: int = DEFAULT_MEDIAN_SIZE,
     quantum: float = DEFAULT_QUANTUM,
 ) -> npt.NDArray[np.float32]:
-    """``size × size`` median of the valid depths around each pixel (see the module docstring).
+    """``size × size`` median of the valid depths around each valid pixel (module docstring).
 
     With an even number of valid values the result is the lower middle one, so every output is
-    a depth that occurs in its window (no depth halfway across an edge).
+    a depth that occurs in its window (no depth halfway across an edge). Invalid pixels stay
+    invalid: the median never writes an object's depth into the occlusion hole beside it
+    (seed 001 §3.3.1 lets it close tiny holes; the module docstring says why we do not).
 
     How it is fast: depths are quantised to multiples of ``quantum``. Invalid pixels are
     replaced by -inf or +inf (a checkerboard, and -inf for every isolated dropout; see
@@ -201,8 +221,8 @@ def median_filter_valid(
     ``clip(v - base, 0, 255)`` per tile (a median commutes with a monotone map, so a result in
     1..254 is exact; other results send the pixel to a pass with another base). This covers
     every fully valid window and most of the others (85 % on the shipped scenes); the
-    remaining pixels gather their window and sort it. Depth ranges wider than about 65 000
-    quanta fall back to sorting every window.
+    remaining pixels gather their window and sort it. Only valid pixels are computed. Depth
+    ranges wider than about 65 000 quanta fall back to sorting every window.
 
     Parameters:
         depth: (H, W) float metres; NaN or <= 0 is invalid.
@@ -210,7 +230,7 @@ def median_filter_valid(
         quantum: metres, > 0; result error <= quantum / 2 against the unquantised reference.
 
     Returns:
-        (H, W) float32 metres; NaN where the window holds no valid depth.
+        (H, W) float32 metres; NaN exactly where ``depth`` is invalid.
     """
     _check_size(size)
     if not (_is_number(quantum) and 0 < quantum < np.inf):
@@ -296,7 +316,7 @@ def _median_quantised(
     size: int,
     tile: tuple[int, int],
 ) -> npt.NDArray[np.float32]:
-    """Lower median of the valid pixels of every window, in quanta.
+    """Lower median of the valid pixels of the window around every valid pixel, in quanta.
 
     Parameters:
         quantised: (H + 2h, W + 2h) uint16, the depth padded by h = size // 2 on each side;
@@ -304,7 +324,7 @@ def _median_quantised(
         valid: (H + 2h, W + 2h) bool.
 
     Returns:
-        (H, W) float32 quanta (exact integers); NaN where the window holds no valid pixel.
+        (H, W) float32 quanta (exact integers); NaN at every invalid pixel.
     """
     half = size // 2
     inner = (slice(half, quantised.shape[0] - half), slice(half, quantised.shape[1] - half))
@@ -316,9 +336,9 @@ def _median_quantised(
     balance *= 2
     balance += counts
     balance -= size * size
-    some_valid = counts > 0
-    by_median = some_valid & (balance.view(np.uint32) <= 1)
-    by_sorting = some_valid & ~by_median
+    centre_valid = valid[inner]  # its window holds at least the centre: counts >= 1
+    by_median = centre_valid & (balance.view(np.uint32) <= 1)
+    by_sorting = centre_valid & ~by_median
     out = np.full(counts.shape, np.nan, dtype=np.float32)
     if size in _CV_NATIVE_16U_SIZES:
         median = cv2.medianBlur(_substitute_sinks(quantised, sink), size)
@@ -433,13 +453,14 @@ def _median_by_sorting(
 
 
 def _median_float_fallback(values: npt.NDArray[np.float32], size: int) -> npt.NDArray[np.float32]:
-    """Exact median by sorting every window, for depth ranges too wide for uint16 quanta."""
+    """Exact median by sorting the window of every valid pixel, for depth ranges too wide for
+    uint16 quanta; invalid pixels stay NaN."""
     half = size // 2
     padded = np.pad(values, half, mode="constant", constant_values=np.nan)
     counts = _window_count(~np.isnan(padded), size)[half:-half, half:-half]
-    some = counts > 0
+    centre_valid = ~np.isnan(values)
     out = np.full(values.shape, np.nan, dtype=np.float32)
-    out[some] = _median_by_sorting(padded, some, counts, size)
+    out[centre_valid] = _median_by_sorting(padded, centre_valid, counts, size)
     return out
 
 

@@ -89,7 +89,11 @@ def test_fast_median_equals_reference_on_random_masks(
 ) -> None:
     depth = random_depth(seed, (height, width), span_mm, hole_fraction)
     expected = median_filter_valid_reference(depth, size)
-    assert np.array_equal(median_filter_valid(depth, size), expected, equal_nan=True)
+    fast = median_filter_valid(depth, size)
+    assert np.array_equal(fast, expected, equal_nan=True)
+    # Holes stay holes in both, and every valid pixel gets a value (its own window is never empty).
+    np.testing.assert_array_equal(np.isnan(fast), invalid_mask(depth))
+    np.testing.assert_array_equal(np.isnan(expected), invalid_mask(depth))
     if size > 1:  # small tiles exercise the tile seams and the extra band passes
         values = np.where(invalid_mask(depth), np.nan, depth).astype(np.float32)
         tiled = _median_valid_clean(values, size, MM, (tile_rows, tile_cols))
@@ -156,17 +160,28 @@ def test_median_removes_isolated_spikes_and_keeps_a_straight_edge_in_place() -> 
     holey = clean_h.copy()
     holey[24, 10] = holey[26, 20] = holey[10, 5] = np.nan
     holey[33, 40] = 0.05
-    np.testing.assert_array_equal(median_filter_valid(holey, 7), clean_h)
+    holes = np.isnan(holey)
+    np.testing.assert_array_equal(median_filter_valid(holey, 7), np.where(holes, np.nan, clean_h))
+    np.testing.assert_array_equal(filter_depth(holey).depth, clean_h)  # the fill closes them
 
 
-def test_median_fills_small_holes_but_not_large_ones() -> None:
+def test_median_leaves_every_hole_invalid_small_or_large() -> None:
     depth = np.full((40, 40), FAR, dtype=np.float32)
     depth[5:7, 5:7] = np.nan  # 2 × 2 hole: every window still sees valid pixels
-    depth[15:35, 15:35] = np.nan  # 20 × 20 hole: its centre sees nothing within 3 px
-    filtered = median_filter_valid(depth, 7)
-    assert np.all(filtered[5:7, 5:7] == np.float32(FAR))
-    assert np.isnan(filtered[18:32, 18:32]).all()
-    assert not np.isnan(filtered[15:18, 15:35]).any()
+    depth[15:35, 15:35] = np.nan  # 20 × 20 hole
+    depth[2, 30] = 0.0  # an isolated dropout
+    holes = invalid_mask(depth)
+    for filtered in (median_filter_valid(depth, 7), median_filter_valid_reference(depth, 7)):
+        np.testing.assert_array_equal(np.isnan(filtered), holes)
+        assert np.all(filtered[~holes] == np.float32(FAR))
+
+
+def test_median_of_a_pixel_next_to_a_hole_uses_only_valid_neighbours() -> None:
+    # Row: 500 510 520 [hole] 900 (mm); 3 × 3 windows shrink at the border.
+    depth = mm_grid([[500, 510, 520, 0, 900]])
+    expected = np.array([[500, 510, 510, np.nan, 900]]) / 1000.0
+    for median in (median_filter_valid(depth, 3), median_filter_valid_reference(depth, 3)):
+        np.testing.assert_array_equal(median, expected.astype(np.float32))
 
 
 def test_median_size_one_only_normalises_invalid_pixels() -> None:
@@ -199,17 +214,64 @@ def test_step_edge_with_a_hole_keeps_the_far_side_depth_across_the_hole(near_lef
     filled = fill_far_side(depth)
     assert np.all(filled[:, hole] == np.float32(FAR))
     np.testing.assert_array_equal(filled[:, near_side], depth[:, near_side])
-    # The whole chain: the median closes up to half its window (3 px) of the hole from each
-    # side, the far fill gives the rest the far side's depth, so the edge moves at most 3 px.
+    # The whole chain: the median leaves the hole alone, the far fill gives all of it the far
+    # side's depth, so the edge stays where the hole begins.
     chain = filter_depth(depth).depth
     assert not np.isnan(chain).any()
-    reach = DepthFilterConfig().median_size // 2
-    inner = slice(24 + reach, 37 - reach)
-    assert np.all(chain[:, inner] == np.float32(FAR))
+    assert np.all(chain[:, hole] == np.float32(FAR))
     assert np.all(chain[:, near_side] == np.float32(NEAR))
     # Linear interpolation, for comparison, puts depths between the two sides into the hole.
     linear = fill_linear(depth)[:, hole]
     assert np.any((linear > NEAR + 0.01) & (linear < FAR - 0.01))
+
+
+@pytest.mark.parametrize("hole_width", [1, 2, 3, 4, 6, 9])
+@pytest.mark.parametrize("object_left", [True, False])
+def test_object_hole_table_row_keeps_its_edge_through_the_chain(
+    hole_width: int, object_left: bool
+) -> None:
+    # object | occlusion hole | table (or mirrored): the hole takes the table's depth and the
+    # object ends exactly where it ended, for holes narrower and wider than the 7×7 window.
+    width, edge = 40, 15
+    row = np.full(width, FAR, dtype=np.float32)
+    row[:edge] = NEAR
+    row[edge : edge + hole_width] = np.nan
+    if not object_left:
+        row = row[::-1].copy()
+    for depth in (row[None, :], np.repeat(row[None, :], 9, axis=0)):  # one row, and a band
+        chain = filter_depth(depth).depth
+        object_cols = np.flatnonzero(row == np.float32(NEAR))
+        for out in chain:
+            np.testing.assert_array_equal(np.flatnonzero(out == np.float32(NEAR)), object_cols)
+            assert np.all(out[np.isnan(row)] == np.float32(FAR))
+            assert np.all((out == np.float32(NEAR)) | (out == np.float32(FAR)))
+
+
+def test_object_with_a_stereo_shadow_keeps_its_extent_in_2d() -> None:
+    # A noisy box on a noisy table, a shadow band of 2..5 px right of it (slowly varying, as a
+    # stereo shadow does) and a few dropouts: after the chain the box covers no pixel it did not
+    # cover, and away from its corners every row's right edge is exactly where it was.
+    rng = np.random.default_rng(21)
+    height, width = 60, 80
+    top, bottom, left, right = 10, 50, 20, 45  # box rows [top, bottom), columns [left, right)
+    table = np.round(800 + rng.integers(-2, 3, (height, width)))
+    box = np.round(500 + rng.integers(-2, 3, (height, width)))
+    is_box = np.zeros((height, width), bool)
+    is_box[top:bottom, left:right] = True
+    depth = mm_grid(np.where(is_box, box, table))
+    shadow_width = 2 + (np.arange(height) // 8) % 4  # 2, 3, 4, 5, 2, ... px
+    for r in range(top, bottom):
+        depth[r, right : right + shadow_width[r]] = np.nan
+    depth[30, 5] = depth[40, 70] = depth[25, 30] = np.nan  # dropouts on table and box
+    chain = filter_depth(depth).depth
+    assert not np.isnan(chain).any()
+    near = chain < np.float32(0.65)
+    assert not (near & ~is_box).any()  # the box grew nowhere
+    half = DepthFilterConfig().median_size // 2
+    for r in range(top + half, bottom - half):
+        assert np.flatnonzero(near[r]).max() == right - 1, f"row {r}"
+        shadow = slice(right, right + shadow_width[r])
+        assert np.all(chain[r, shadow] > np.float32(0.79)), f"row {r}: shadow not table depth"
 
 
 def test_far_fill_of_gaps_at_the_border_and_of_empty_rows() -> None:
