@@ -13,11 +13,12 @@ from tests.sim.conftest import BOX, top_down_grasp
 from tests.utils import box_scene
 
 ACROSS_BOX = top_down_grasp(0.0, 0.0, BOX / 2)
+OPEN = BOX + 0.02  # m, an opening 1 cm wider than the cube on each side
 
 
 @pytest.fixture(scope="module")
 def floating_trace(box_world: World) -> SimTrace:
-    outcome = execute_grasp(box_world, ACROSS_BOX, BOX, mode="floating", record=True)
+    outcome = execute_grasp(box_world, ACROSS_BOX, OPEN, mode="floating", record=True)
     assert outcome.trace is not None
     return outcome.trace
 
@@ -54,7 +55,7 @@ def test_arm_trace_and_rebuilt_hulls_round_trip(tmp_path) -> None:
     scene = box_scene()
     cloud = type(scene)(**{**scene.__dict__, "objects": ()})
     with build_world(cloud) as world:
-        outcome = execute_grasp(world, ACROSS_BOX, BOX, mode="arm", record=True)
+        outcome = execute_grasp(world, ACROSS_BOX, OPEN, mode="arm", record=True)
     assert outcome.reason == "success", outcome.detail  # the rebuilt hull is graspable
     trace = outcome.trace
     assert trace is not None and trace.robot_urdf == ARM_ROBOT_URDF
