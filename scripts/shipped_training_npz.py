@@ -33,7 +33,7 @@ def main() -> None:
     for name in shipped_scene_names():
         scene = load_any(name)
         grasps = plan(scene, config, seed=args.seed)
-        labels = segmentation_labels(scene, grasps, config.gripper.optimal_width)
+        labels = segmentation_labels(scene, grasps, config.gripper)
         print(f"{name}: {len(labels)} candidates, labels 0/1/2 = {np.bincount(labels, minlength=3).tolist()}", file=sys.stderr)
         X.append(grasps.features)
         y.append(labels)

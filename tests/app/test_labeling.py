@@ -199,7 +199,7 @@ def seed_store_with_rule_labels(db: Path, scenes: tuple[str, ...], sample: int) 
             grasps = plan(scene, config, seed=0)
             store.register_scene(name, scene_content_hash(resolve_scene(name)))
             store.add_candidates(name, grasps.planner, grasps)
-            labels = segmentation_labels(scene, grasps, config.gripper.optimal_width)
+            labels = segmentation_labels(scene, grasps, config.gripper)
             store.label_many(name, dict(zip(grasps.keys.tolist(), labels.tolist())), "rule", "human")
 
 

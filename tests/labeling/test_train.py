@@ -23,7 +23,7 @@ def label_scene(store: LabelStore, name: str, config: PlannerConfig, only_zero: 
     grasps = plan(scene, config, seed=0)
     store.register_scene(name, scene_content_hash(resolve_scene(name)))
     store.add_candidates(name, grasps.planner, grasps)
-    labels = np.zeros(len(grasps), int) if only_zero else segmentation_labels(scene, grasps, config.gripper.optimal_width)
+    labels = np.zeros(len(grasps), int) if only_zero else segmentation_labels(scene, grasps, config.gripper)
     store.label_many(name, dict(zip(grasps.keys.tolist(), labels.tolist())), "rule", "human")
 
 
@@ -72,7 +72,7 @@ def test_an_npz_scene_labeled_by_identity_trains(tmp_path: Path, config: Planner
         assert store.scene("single_000").source == str(npz.resolve())
         grasps = plan(scene, config, seed=0)
         store.add_candidates(identity.name, grasps.planner, grasps)
-        labels = segmentation_labels(scene, grasps, config.gripper.optimal_width)
+        labels = segmentation_labels(scene, grasps, config.gripper)
         store.label_many(identity.name, dict(zip(grasps.keys.tolist(), labels.tolist())), "rule", "human")
         label_scene(store, "single_002", config)
         result = train_from_store(store, config)
