@@ -7,6 +7,7 @@
 
     {"ranker": "model" | "heuristic",
      "model": "default_ranker.json",
+     "model_sha256": "…",
      "reason": "one line: why",
      "eval": {"<kind>": {"heuristic": 0.91, "model": 0.94}}}
 
@@ -14,11 +15,14 @@
 path or ``None`` (the planner's heuristic score). The rule (issue 11 §3): the model is
 the default only if its recorded success rate is at least the heuristic's in every scene
 kind of the held-out evaluation; otherwise the heuristic is, and the reason says why.
-Without a manifest (a fresh checkout before ``make model``), the heuristic is the default.
+Without a manifest, or when the model file is not the one that was evaluated (its
+SHA-256 differs: ``make model`` ran again but ``make eval`` did not), the heuristic is
+the default and the reason says so.
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -83,17 +87,23 @@ def decide(success: Mapping[str, Mapping[str, float]]) -> tuple[str, str]:
     return "model", f"the model is at least the heuristic on every kind of the held-out eval: {shown}"
 
 
+def file_sha256(path: Path) -> str:
+    """Hex SHA-256 of a file's bytes."""
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
 def write_manifest(
     success: Mapping[str, Mapping[str, float]],
     model_file: str = DEFAULT_MODEL_FILE.name,
     path: Path = DEFAULT_MANIFEST,
     extra: Mapping[str, Any] | None = None,
 ) -> DefaultRanker:
-    """Apply :func:`decide` and write the manifest; returns what it now says."""
+    """Apply :func:`decide` to the model file beside ``path`` and write the manifest; returns what it says."""
     choice, reason = decide(success)
     document = {
         "ranker": choice,
         "model": model_file,
+        "model_sha256": file_sha256(path.parent / model_file),
         "reason": reason,
         "eval": {kind: dict(rates) for kind, rates in sorted(success.items())},
         **(dict(extra) if extra else {}),
@@ -135,6 +145,9 @@ def default_ranker(path: Path = DEFAULT_MANIFEST) -> DefaultRanker:
     model_path = path.parent / model_name
     if choice == "model" and not model_path.is_file():
         raise ManifestError(str(path), "model", f"{model_path} does not exist")
+    if choice == "model" and file_sha256(model_path) != document.get("model_sha256"):
+        reason = f"{model_path.name} changed since it was evaluated (run `make eval`); using the heuristic"
+        return DefaultRanker("heuristic", None, reason, recorded)
     return DefaultRanker(
         ranker=choice,
         model_path=model_path if choice == "model" else None,

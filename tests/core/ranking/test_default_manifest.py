@@ -26,6 +26,9 @@ def test_round_trip_and_missing_manifest(tmp_path: Path):
     assert shipped.ranker == "model" and shipped.model_path == tmp_path / "m.json"
     assert json.loads(manifest.read_text())["rounds"] == 100
     assert default_ranker(manifest).eval == {"pile": {"heuristic": 0.7, "model": 0.8}}
+    (tmp_path / "m.json").write_text('{"changed": true}')  # retrained, not re-evaluated
+    stale = default_ranker(manifest)
+    assert stale.ranker == "heuristic" and "changed since it was evaluated" in stale.reason
     worse = write_manifest({"pile": {"heuristic": 0.7, "model": 0.6}}, "m.json", manifest)
     assert worse.ranker == "heuristic" and worse.model_path is None
 
