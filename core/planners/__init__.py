@@ -49,3 +49,14 @@ register_planner(
     EdgePairPlanner.kind,
     key_prefix=EdgePairPlanner.key_prefix,
 )
+
+# Grasp adjustment (seed 004), a stage after any planner: `get_stage("adjust_local" | "adjust_global")`.
+from core.planners.adjust.stage import adjust_global, adjust_local  # noqa: E402
+
+register_stage("adjust_local", adjust_local, "seed 004 adjustment, local: the pose and two 45° offsets")
+register_stage("adjust_global", adjust_global, "seed 004 adjustment, global: a 5 x 5 grid of 3 cm, ±45°")
+
+from core.planners.gpa.planners import GPA_PLANNERS  # noqa: E402  (after the base registry)
+
+for _gpa in GPA_PLANNERS:
+    register_planner(_gpa.name, _gpa, _gpa.summary, _gpa.kind, key_prefix=_gpa.key_prefix)
