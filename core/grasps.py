@@ -58,6 +58,7 @@ class Prefilter(IntEnum):
     COLLIDING = 3  # a sphere feature above the collision threshold
     OUTSIDE_WORKSPACE = 4  # midpoint out of the robot's reach (removed)
     TOO_WIDE = 5  # 3D width above 100 mm (removed)
+    NOT_GRASPABLE = 7  # the planner marks it and says why (seed 003: a standing object); kept, not executed
 
 
 def _check_positive(value: float, name: str, allow_zero: bool = False) -> None:

@@ -5,6 +5,9 @@ and the registry). Callers use ``get_planner(name)``; a planner module registers
 here with one line.
 
 - ``edge_pairs``: seed 001's edge-point contact pairs with 42 features (two fingers).
+- ``centre_point``: seed 003's grasp at each segment's centre, posed by a three-point plane normal.
+
+Stages: ``adjust_local`` / ``adjust_global``, seed 004's grasp adjustment (``core.planners.adjust``).
 """
 
 from __future__ import annotations
@@ -60,3 +63,14 @@ from core.planners.gpa.planners import GPA_PLANNERS  # noqa: E402  (after the ba
 
 for _gpa in GPA_PLANNERS:
     register_planner(_gpa.name, _gpa, _gpa.summary, _gpa.kind, key_prefix=_gpa.key_prefix)
+
+# Centre-point grasps (seed 003).
+from core.planners.centre_point import CentrePointPlanner  # noqa: E402
+
+register_planner(
+    CentrePointPlanner.name,
+    CentrePointPlanner,
+    "one grasp at each segment's centre, posed by a three-point plane normal (seed 003)",
+    CentrePointPlanner.kind,
+    key_prefix=CentrePointPlanner.key_prefix,
+)
