@@ -15,7 +15,8 @@ n ∝ AB × AC, and the plane n·p + D = 0). Here, for any object:
 4. **Pose**: the approach is −n; the fingers close along the segment's narrow axis in the
    plane (the seed's jaw opens across the annulus; for other shapes that is the narrow
    axis); the origin is the centre on the plane, pushed ``grasp_depth`` into the object;
-   the width is the segment's extent along the narrow axis.
+   the width (the finger opening) is the segment's extent along the narrow axis plus
+   ``width_clearance``.
 5. **Marked, not executed** (the seed pushes such objects over and looks again): a plane
    tilted more than ``max_tilt`` from the table (``standing``), fewer than
    ``min_segment_points`` points or a region with fewer than ``min_region_points``
@@ -70,9 +71,14 @@ class CentrePointConfig:
         min_region_points: each of the three chosen regions needs this many points.
         max_tilt_deg: a plane tilted more than this from the table marks the object as standing
             (seed 003 §3.3.2 names "lying flat or standing"; 60° is our figure).
-        grasp_depth: the origin lies this far below the plane along the approach, at most half
-            the surface's height above the table, m.
-        width_quantile: the width is twice this quantile of |offset| along the narrow axis.
+        grasp_depth: the origin lies this far below the plane along the approach, m, but no
+            lower than ``tip_clearance`` above the table.
+        tip_clearance: the origin's least height above the table, m (the Panda's fingertips
+            reach about 9 mm past the grasp origin; 12 mm keeps them off the table).
+        width_quantile: the object's extent is twice this quantile of |offset| along the
+            narrow axis (1 = the farthest point).
+        width_clearance: the fingers open this much wider than the extent, m (the execution
+            opens to exactly the grasp's width).
     """
 
     gripper: GripperSpec = field(default_factory=GripperSpec.panda)
@@ -84,10 +90,12 @@ class CentrePointConfig:
     min_region_points: int = 7
     max_tilt_deg: float = 60.0
     grasp_depth: float = 0.02
-    width_quantile: float = 0.95
+    tip_clearance: float = 0.012
+    width_quantile: float = 1.0
+    width_clearance: float = 0.01
 
     def __post_init__(self) -> None:
-        for name in ("table_margin", "dbscan_eps", "cluster_voxel", "grasp_depth"):
+        for name in ("table_margin", "dbscan_eps", "cluster_voxel", "grasp_depth", "tip_clearance"):
             value = getattr(self, name)
             if not (np.isfinite(value) and value > 0):
                 raise ValueError(f"CentrePointConfig.{name}: expected a positive number of metres, got {value!r}")
@@ -97,6 +105,8 @@ class CentrePointConfig:
                 raise ValueError(f"CentrePointConfig.{name}: expected an integer >= 1, got {value!r}")
         if not 0 < self.max_tilt_deg <= 90:
             raise ValueError(f"CentrePointConfig.max_tilt_deg: expected (0, 90], got {self.max_tilt_deg!r}")
+        if not (np.isfinite(self.width_clearance) and self.width_clearance >= 0):
+            raise ValueError(f"CentrePointConfig.width_clearance: expected >= 0 m, got {self.width_clearance!r}")
         if not 0 < self.width_quantile <= 1:
             raise ValueError(f"CentrePointConfig.width_quantile: expected (0, 1], got {self.width_quantile!r}")
         if self.gripper.kind != "two_finger":
@@ -221,8 +231,8 @@ def centre_grasp(points: npt.NDArray[np.float64], table_z: float, config: Centre
     in_plane = offsets - np.outer(offsets @ normal, normal)
     _, _, vt = np.linalg.svd(in_plane - in_plane.mean(axis=0), full_matrices=False)
     narrow = vt[1]  # the second principal direction in the plane (the first is the long axis)
-    width = 2.0 * float(np.quantile(np.abs(in_plane @ narrow), config.width_quantile))
-    depth = min(config.grasp_depth, max(height, 0.0) / 2.0)
+    width = 2.0 * float(np.quantile(np.abs(in_plane @ narrow), config.width_quantile)) + config.width_clearance
+    depth = min(config.grasp_depth, max(height - config.tip_clearance, 0.0))
     T = _pose(on_plane - depth * normal, normal, narrow)
     if tilt > config.max_tilt_deg:
         return marked("standing", region_points, region_min, normal, tilt, T, width)

@@ -42,7 +42,10 @@ def voxel_downsample(points: npt.NDArray[np.float64], voxel: float) -> npt.NDArr
     if points.shape[0] == 0:
         return points.reshape(0, 3)
     cells = np.floor(points / voxel).astype(np.int64)
-    _, inverse, counts = np.unique(cells, axis=0, return_inverse=True, return_counts=True)
+    cells -= cells.min(axis=0)
+    extent = cells.max(axis=0) + 1
+    keys = (cells[:, 0] * extent[1] + cells[:, 1]) * extent[2] + cells[:, 2]  # one int per voxel
+    _, inverse, counts = np.unique(keys, return_inverse=True, return_counts=True)
     inverse = inverse.reshape(-1)
     sums = np.zeros((counts.shape[0], 3))
     np.add.at(sums, inverse, points)

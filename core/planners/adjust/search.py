@@ -2,7 +2,8 @@
 
 Start poses: ``local`` — the intended pose and the two ±45° rotations of it about the world
 z axis; ``global`` — an m × m grid of cell c in world x, y centred on the intended pose,
-each at 0° and ±45° about world z. Starts with no cloud point in any box are dropped. Every
+each at 0° and ±45° about world z. A start whose fingers would reach below the table is
+raised until they clear it; starts with no cloud point in any box are dropped. Every
 start gets ``brief_steps`` steps of coordinate-wise descent; the ``deep_poses`` best continue
 until no step improves them, or ``max_steps`` steps in all.
 
@@ -22,8 +23,8 @@ import numpy.typing as npt
 from core.grasps import GripperSpec
 from core.planners.adjust.cloud import EmptyCloudError, PreparedCloud, prepare_cloud
 from core.planners.adjust.config import COST_TERMS, DIMENSIONS, AdjustConfig
-from core.planners.adjust.cost import PoseCosts, evaluate_poses, points_in_box
-from core.planners.adjust.gripper_model import GripperBoxModel, box_model
+from core.planners.adjust.cost import PoseCosts, evaluate_poses
+from core.planners.adjust.gripper_model import COLLISION_BOXES, GripperBoxModel, box_model
 
 STATUSES = ("adjusted", "unchanged", "no_contact", "no_points")
 _IMPROVEMENT = 1e-12  # a step must lower the cost by more than this
@@ -40,7 +41,8 @@ class AdjustmentResult:
         reason: one line for people.
         T_initial: (4, 4) the intended pose.
         T_adjusted: (4, 4) the chosen pose (= T_initial unless ``adjusted``).
-        width: the chosen pose's opening at the contacts, m.
+        width: the finger opening to run the chosen pose with, m: the box model's opening (the
+            pose was searched with the fingers that far apart), or the planned width if unchanged.
         terms_before: (7,) the cost terms at the intended pose (``COST_TERMS`` order).
         terms_after: (7,) the cost terms at the chosen pose.
         cost_before: weighted cost at the intended pose (+inf if infeasible).
@@ -120,6 +122,15 @@ def start_poses(T_intended: npt.ArrayLike, config: AdjustConfig) -> npt.NDArray[
     return poses[order]
 
 
+def lift_above_table(poses: npt.NDArray[np.float64], model: GripperBoxModel, floor_z: float) -> npt.NDArray[np.float64]:
+    """(P, 4, 4) each pose raised along world z just enough for its collision boxes to clear ``floor_z``."""
+    corners = np.concatenate([model.corners(name) for name in COLLISION_BOXES])
+    lowest = (np.einsum("pj,cj->pc", poses[:, 2, :3], corners) + poses[:, 2, 3:4]).min(axis=1)
+    lifted = poses.copy()
+    lifted[:, 2, 3] += np.maximum(floor_z - lowest, 0.0) + 1e-9 * (lowest < floor_z)
+    return lifted
+
+
 def _moved(poses: npt.NDArray[np.float64], dimension: int, amounts: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
     """(P, 4, 4) poses moved by their amount along one descent dimension."""
     if DIMENSIONS[dimension] == "yaw":
@@ -176,15 +187,6 @@ class _Descent:
         return poses, costs
 
 
-def _width(cloud: PreparedCloud, model: GripperBoxModel, T: np.ndarray, gripper: GripperSpec, fallback: float) -> float:
-    """The opening the chosen pose closes on: the span of its space-box points along G_y, m."""
-    between = points_in_box(cloud, model, T, "space")
-    if between.shape[0] == 0:
-        return float(fallback)
-    span = 2.0 * float(np.abs(between[:, 1]).max())
-    return float(np.clip(span, gripper.min_width, gripper.max_width))
-
-
 def _unchanged(status: str, reason: str, T: np.ndarray, width: float, terms: np.ndarray, cost: float, evaluations: int) -> AdjustmentResult:
     return AdjustmentResult(
         status=status, reason=reason, T_initial=T, T_adjusted=T.copy(), width=float(width),
@@ -206,7 +208,7 @@ def adjust_on_cloud(
     Args:
         cloud: the view, prepared by :func:`prepare_cloud`.
         T_intended: (4, 4) the planned grasp pose.
-        width: its planned opening, m (kept when nothing lies between the fingers).
+        width: its planned opening, m (kept unless the pose is adjusted).
         gripper: the two-finger gripper (sizes the box model).
         config: the search and cost settings.
         model: a box model to use instead of the one cut from ``gripper``.
@@ -219,7 +221,7 @@ def adjust_on_cloud(
     descent = _Descent(cloud, model, T, config)
     before = descent.costs(T[None])
     terms_before, cost_before = before.terms[0], float(before.total[0])
-    starts = start_poses(T, config)
+    starts = lift_above_table(start_poses(T, config), model, cloud.table_z + config.table_clearance)
     start_costs = descent.costs(starts)
     keep = start_costs.contact & start_costs.feasible
     if not keep.any():
@@ -244,7 +246,7 @@ def adjust_on_cloud(
         reason=f"cost {cost_before:.4g} -> {float(costs[best]):.4g}",
         T_initial=T,
         T_adjusted=T_best.copy(),
-        width=_width(cloud, model, T_best, gripper, width),
+        width=model.opening,
         terms_before=terms_before,
         terms_after=after.terms[0],
         cost_before=cost_before,

@@ -61,7 +61,7 @@ def test_a_tilted_plate_is_grasped_along_its_normal_across_its_narrow_side():
     T = grasp.T_world_grasp
     assert np.allclose(T[:3, 2], -expected, atol=1e-6)  # approach against the normal
     assert abs(T[:3, 1] @ Rotation.from_euler("x", 20.0, degrees=True).as_matrix() @ [0.0, 1.0, 0.0]) == pytest.approx(1.0, abs=1e-6)
-    assert grasp.width == pytest.approx(0.04 * CONFIG.width_quantile, abs=0.004)  # the 4 cm side
+    assert grasp.width == pytest.approx(0.04 + CONFIG.width_clearance, abs=1e-6)  # the 4 cm side, opened 1 cm wider
     assert np.allclose(T[:3, :3].T @ T[:3, :3], np.eye(3), atol=1e-9) and np.linalg.det(T[:3, :3]) == pytest.approx(1.0)
     # The origin is grasp_depth behind the surface centre along the approach.
     assert np.allclose(T[:3, 3], grasp.centre - CONFIG.grasp_depth * expected, atol=1e-6)
@@ -101,8 +101,9 @@ def test_one_grasp_per_box_at_its_top_centre(segmented: bool):
     for T in grasps.T_world_grasp:
         assert T[2, 2] == pytest.approx(-1.0, abs=1e-3)  # top-down: the tops are level
     by_x = grasps.order()[np.argsort(grasps.T_world_grasp[grasps.order(), 0, 3])]
-    assert grasps.width[by_x[0]] == pytest.approx(0.04, abs=0.006)  # box 1 is 4 cm across x
-    assert grasps.width[by_x[1]] == pytest.approx(0.03, abs=0.006)
+    clearance = CentrePointConfig().width_clearance
+    assert grasps.width[by_x[0]] == pytest.approx(0.04 + clearance, abs=0.003)  # box 1 is 4 cm across x
+    assert grasps.width[by_x[1]] == pytest.approx(0.03 + clearance, abs=0.003)
     assert np.all(grasps.prefilter == Prefilter.OK)
 
 
