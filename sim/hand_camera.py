@@ -177,3 +177,45 @@ def adjust_near_field(
     view = render_near_field(world, pregrasp_pose(T_world_grasp, pregrasp_distance), camera, seed, mode)
     result = adjust_grasp(view.points_world, world.scene.table_z, T_world_grasp, width, gripper, config, "near-field view")
     return result, view
+
+
+VIEWS = ("near", "head")
+
+
+def adjust_before_run(
+    world: World,
+    T_world_grasp: npt.ArrayLike,
+    width: float,
+    search: str,
+    view: str = "near",
+    mode: str = "floating",
+    seed: int = 0,
+    camera: HandCameraConfig | None = None,
+) -> tuple[npt.NDArray[np.float64], float, dict[str, object]]:
+    """Adjust a grasp just before running it: on the near-field view, or on the scene's own cloud.
+
+    Args:
+        world: the sim world of the scene.
+        T_world_grasp: (4, 4) the grasp to run.
+        width: its opening, m.
+        search: ``local`` or ``global``.
+        view: ``near`` (the hand camera at the pregrasp) or ``head`` (the scene's cloud).
+        mode: the robot the trial will use ("floating" or "arm").
+        seed: seed of the near-field view's noise.
+        camera: the hand camera (near view only).
+
+    Returns:
+        (the pose to run, its opening, a JSON-ready summary: view, status, reason, costs, terms).
+    """
+    if view not in VIEWS:
+        raise ValueError(f"view: expected one of {VIEWS}, got {view!r}")
+    if view == "near":
+        result, _ = adjust_near_field(world, T_world_grasp, width, search, camera=camera, seed=seed, mode=mode)
+    else:
+        scene = world.scene
+        result = adjust_grasp(
+            scene.points_world(), scene.table_z, T_world_grasp, width, GripperSpec.panda(),
+            AdjustConfig(search=search), f"scene {scene.name!r}",
+        )
+    summary = {key: value for key, value in result.to_dict().items() if key not in ("path", "T_initial")}
+    return result.T_adjusted, float(result.width), {"view": view, "search": search, **summary}

@@ -51,6 +51,8 @@ def sim(
     trace: Path | None = None,
     seed: int = 0,
     world: Literal["auto", "objects", "cloud"] = "auto",
+    adjust: Literal["none", "local", "global"] = "none",
+    adjust_view: Literal["near", "head"] = "near",
 ) -> int:
     """Run grasps on a scene in pybullet and print the outcomes as JSON.
 
@@ -63,6 +65,8 @@ def sim(
         trace: write the SimTrace npz here (with --plan: one file per grasp, suffixed).
         seed: seed of the trial (same seed, same outcome).
         world: build the world from the scene's objects, from its point cloud, or auto.
+        adjust: adjust each grasp first (seed 004): local (the pose and two 45° turns) or global (a grid).
+        adjust_view: adjust on the near-field view of a camera on the hand at the pregrasp, or on the scene's cloud.
     """
     from sim.bullet import stdout_to_stderr
 
@@ -71,13 +75,14 @@ def sim(
     if top < 1:
         raise GraspLabError(f"sim: --top: expected at least 1, got {top}")
     with stdout_to_stderr():
-        result = _run_sim(scene, key, plan, top, mode, trace, seed, world)
+        result = _run_sim(scene, key, plan, top, mode, trace, seed, world, (adjust, adjust_view))
     print(json.dumps(result, indent=2))
     return 0
 
 
 def _run_sim(
-    scene_arg: str, key: str | None, plan: Path | None, top: int, mode: str, trace: Path | None, seed: int, source: str
+    scene_arg: str, key: str | None, plan: Path | None, top: int, mode: str, trace: Path | None, seed: int, source: str,
+    adjust: tuple[str, str] = ("none", "near"),
 ) -> dict[str, object]:
     from sim.execute import execute_grasp
     from sim.plan_json import read_plan
@@ -95,10 +100,15 @@ def _run_sim(
     results = []
     with build_world(scene, scene_dir=scene_dir, source=source) as world_:
         for grasp in grasps:
-            outcome = execute_grasp(
-                world_, grasp.T_world_grasp, grasp.width, mode=mode, seed=seed, record=trace is not None
-            )
+            T_world_grasp, width, adjusted = grasp.T_world_grasp, grasp.width, None
+            if adjust[0] != "none":
+                from sim.hand_camera import adjust_before_run
+
+                T_world_grasp, width, adjusted = adjust_before_run(world_, T_world_grasp, width, adjust[0], adjust[1], mode, seed)
+            outcome = execute_grasp(world_, T_world_grasp, width, mode=mode, seed=seed, record=trace is not None)
             entry: dict[str, object] = {"rank": grasp.rank, "key": grasp.key, **outcome.to_dict()}
+            if adjusted is not None:
+                entry["adjustment"] = adjusted
             if trace is not None and outcome.trace is not None:
                 path = _trace_path(trace, grasp.rank, grasp.key, plan is not None)
                 entry["trace"] = str(outcome.trace.save(path))
