@@ -70,7 +70,10 @@ def _model_scores(model_path: Path, grasps: Any) -> Any:
 
 
 def plan_json(scene_name: str, grasps: Any, top: int) -> dict[str, Any]:
-    """The FORMATS.md plan object of the ``top`` best grasps (all when top == 0)."""
+    """The FORMATS.md plan object of the ``top`` best grasps (all when top == 0); ``kind`` per grasp."""
+    from core.planners.gpa import candidate_kinds
+
+    kinds = candidate_kinds(grasps)
     order = grasps.order()
     if top > 0:
         order = order[:top]
@@ -80,7 +83,7 @@ def plan_json(scene_name: str, grasps: Any, top: int) -> dict[str, Any]:
         "grasps": [
             {
                 "key": str(grasps.keys[n]),
-                "kind": grasps.kind,
+                "kind": str(kinds[n]),
                 "T_world_grasp": grasps.T_world_grasp[n].tolist(),
                 "width": float(grasps.width[n]),
                 "score": float(grasps.scores[n]),
@@ -117,8 +120,9 @@ def plan(
     sample: str = "10000",
     gripper: Literal["pg70", "panda"] = "pg70",
     scenes_dir: Path | None = None,
+    planner: str = "edge_pairs",
 ) -> int:
-    """Plan edge-pair grasps (seed 001) on a scene and print them, best first.
+    """Plan grasps on a scene (edge pairs of seed 001 by default) and print them, best first.
 
     Stdout carries only the result (FORMATS.md plan JSON by default); progress and
     messages go to stderr. A scene without valid depth or edge points prints an
@@ -135,6 +139,8 @@ def plan(
         sample: pairs to sample after the prefilter, or 'all'.
         gripper: pg70 (the seed's, 10-72 mm) or panda (0-80 mm).
         scenes_dir: an extra folder of scenes to look names up in.
+        planner: a registered planner (edge_pairs, gpa, suction, three_finger, cluster, bbox, ...);
+            the others print their own quality as the score and a line per object on stderr.
     """
     from dataclasses import replace
 
@@ -145,6 +151,8 @@ def plan(
 
     if top < 0:
         raise GraspLabError(f"--top: expected >= 0, got {top}")
+    if planner != "edge_pairs":
+        return _plan_registered(planner, load_any(scene, scenes_dir), top, format, save, seed)
     model_path = resolve_model(model)
     loaded = load_any(scene, scenes_dir)
     base = PlannerConfig(gripper=_gripper(gripper))
@@ -169,6 +177,32 @@ def plan(
         single = grasps.subset([grasps.index_of(explain)]) if in_sample else features_for_keys(loaded, [explain], config)
         print(_explain_text(single, details, loaded.table_z))
         return 0
+    if format == "table":
+        print(_table(grasps, top))
+    else:
+        print(json.dumps(plan_json(loaded.name, grasps, top), indent=1))
+    return 0
+
+
+def _plan_registered(planner: str, loaded: Any, top: int, format: str | None, save: Path | None, seed: int) -> int:
+    """``plan --planner NAME`` for any registered planner but edge pairs (through ``get_planner``)."""
+    from core.planners import get_planner
+
+    try:
+        chosen = get_planner(planner)
+    except ValueError as exc:
+        raise GraspLabError(f"--planner: {exc}") from None
+    if hasattr(chosen, "plan_with_report"):
+        result = chosen.plan_with_report(loaded, seed=seed, progress=_stderr_progress())
+        grasps = result.grasps
+        for report in result.objects:
+            print(report.summary(), file=sys.stderr)
+    else:
+        grasps = chosen.plan(loaded, seed=seed, progress=_stderr_progress())
+    if len(grasps) == 0:
+        print(f"scene {loaded.name!r}: no grasp candidates from {planner}", file=sys.stderr)
+    if save is not None:
+        print(f"saved {len(grasps)} candidates to {grasps.save_npz(save)}", file=sys.stderr)
     if format == "table":
         print(_table(grasps, top))
     else:

@@ -1,0 +1,142 @@
+"""The suction cup planner SC (seed 000 §3.3).
+
+Per flat face of the object (``surfaces.find_surfaces``): the RANSAC inliers are
+projected onto the face plane, rasterised into a 1 mm mask and opened; the mask's
+centroid and its skeleton points are the candidates. A candidate is kept when the
+cup disc lies on the mask (the AND of disc and mask: no holes under the cup, not too
+near an edge) and the points under the cup are flat (the irregularity filter on the
+spread along the normal). The quality is the distance to the object's centroid,
+d_CoG (smaller is better).
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+
+import numpy as np
+import numpy.typing as npt
+
+from core.planners.gpa.candidate import Candidate, frame_from_z, mm
+from core.planners.gpa.config import SuctionConfig
+from core.planners.gpa.masks import disc, disc_coverage, grid_mask, mask_centroid, skeleton_cells
+from core.planners.gpa.segments import ObjectSegment
+from core.planners.gpa.surfaces import Surface
+
+MIN_POINTS_UNDER_CUP = 8  # fewer points under the cup cannot tell a flat face (ours)
+DOWN = np.array([0.0, 0.0, -1.0])
+
+
+def plane_basis(normal: npt.NDArray[np.float64]) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+    """Two (3,) unit vectors spanning the plane of ``normal`` (e1 follows world x where it can)."""
+    frame = frame_from_z(normal, np.zeros(3))
+    return frame[:3, 0], frame[:3, 1]
+
+
+def sector_spread(offsets: npt.NDArray[np.float64], heights: npt.NDArray[np.float64], radius: float) -> float:
+    """The irregularity under the cup: spread (max - min) of the mean height of 5 sectors, m.
+
+    The sectors are the inner disc (half the radius) and four quadrants of the outer
+    ring; averaging within each leaves the sensor noise out and keeps what the seed's
+    z-distribution filter looks for: a tilt, a curvature, a step or an edge under the cup.
+    A sector without points counts as irregular (inf).
+
+    Args:
+        offsets: (N, 2) in-plane offsets of the points from the cup centre, m.
+        heights: (N,) their heights above the face plane, m.
+        radius: cup radius, m.
+    """
+    r = np.linalg.norm(offsets, axis=1)
+    quadrant = (np.floor(np.arctan2(offsets[:, 1], offsets[:, 0]) / (np.pi / 2)).astype(int) % 4) + 1
+    sector = np.where(r <= radius / 2, 0, quadrant)
+    means = []
+    for k in range(5):
+        inside = sector == k
+        if not inside.any():
+            return float("inf")
+        means.append(float(heights[inside].mean()))
+    return float(max(means) - min(means))
+
+
+def object_radius(obj: ObjectSegment) -> float:
+    """Largest distance of the object's points from its centroid, m (normalises d_CoG)."""
+    return float(np.linalg.norm(obj.points - obj.centroid, axis=1).max())
+
+
+def suction_candidates(
+    obj: ObjectSegment, surfaces: list[Surface], config: SuctionConfig, dropped: Counter[str],
+    sample_spacing: float = 0.0,
+) -> list[Candidate]:
+    """SC candidates on the object's faces; counts the reasons of dropped ones into ``dropped``.
+
+    ``sample_spacing`` is the cloud's voxel size, m (closes the mask's sampling holes).
+    """
+    radius = max(object_radius(obj), 1e-6)
+    candidates: list[Candidate] = []
+    if not surfaces:
+        dropped["no surface"] += 1
+    for surface in surfaces:
+        candidates += _face_candidates(obj, surface, config, radius, dropped, sample_spacing)
+    unique: dict[str, Candidate] = {}
+    for c in candidates:
+        unique.setdefault(c.key, c)
+    return list(unique.values())
+
+
+def _face_candidates(
+    obj: ObjectSegment, surface: Surface, config: SuctionConfig, radius: float, dropped: Counter[str],
+    sample_spacing: float,
+) -> list[Candidate]:
+    normal = surface.normal
+    tilt = float(np.degrees(np.arccos(np.clip(np.dot(-normal, DOWN), -1.0, 1.0))))
+    if tilt > config.max_tilt:
+        dropped["face tilted away from the camera"] += 1
+        return []
+    face = obj.points[surface.index[surface.inliers]]
+    if len(face) < MIN_POINTS_UNDER_CUP:
+        dropped["face too small for the cup"] += 1
+        return []
+    e1, e2 = plane_basis(normal)
+    anchor = -surface.offset * normal  # the plane point nearest the origin
+    uv = np.stack([(face - anchor) @ e1, (face - anchor) @ e2], axis=1)
+    grid = grid_mask(uv, config.grid, config.opening_kernel, sample_spacing)
+    centre = mask_centroid(grid.mask)
+    if centre is None:
+        dropped["face too small for the cup"] += 1
+        return []
+    step = max(1, round(config.skeleton_step / grid.resolution))
+    cells = np.vstack([np.rint(centre)[None, :].astype(np.intp), skeleton_cells(grid.mask, step)])
+    coverage = disc_coverage(grid.mask, cells, disc(config.cup_radius / grid.resolution))
+    on_disc = coverage >= config.cup_coverage
+    if not on_disc.any():
+        dropped["face too small for the cup"] += len(cells)
+        return []
+    dropped["cup disc off the face"] += int(np.count_nonzero(~on_disc))
+    all_uv = np.stack([(obj.points - anchor) @ e1, (obj.points - anchor) @ e2], axis=1)
+    heights = obj.points @ normal + surface.offset
+    out = []
+    for cell, share in zip(cells[on_disc], coverage[on_disc]):
+        point_uv = grid.to_plane(cell[None, :])[0]
+        under = np.linalg.norm(all_uv - point_uv, axis=1) <= config.cup_radius
+        under &= np.abs(heights) <= 4 * config.max_spread  # this face, not one far behind it
+        if np.count_nonzero(under) < MIN_POINTS_UNDER_CUP:
+            dropped["too few points under the cup"] += 1
+            continue
+        spread = sector_spread(all_uv[under] - point_uv, heights[under], config.cup_radius)
+        if spread > config.max_spread:
+            dropped["irregular surface under the cup"] += 1
+            continue
+        point = anchor + point_uv[0] * e1 + point_uv[1] * e2
+        d_cog = float(np.linalg.norm(point - obj.centroid))
+        out.append(
+            Candidate(
+                key=f"sc:{obj.id}:{mm(point)}",
+                mode="suction",
+                T_world_grasp=frame_from_z(-normal, point),
+                width=2.0 * config.cup_radius,
+                contacts=point[None, :],
+                quality=float(np.clip(1.0 - d_cog / radius, 0.0, 1.0)),
+                metrics={"d_cog": d_cog, "approach_tilt": tilt, "surface_spread": spread,
+                         "cup_coverage": float(share)},
+            )
+        )
+    return out

@@ -1,0 +1,81 @@
+"""GPA's parts against hand-computed values: roundness, sphericity, picking order, masks."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from core.planners.gpa.config import OrderConfig
+from core.planners.gpa.masks import disc, disc_coverage, grid_mask
+from core.planners.gpa.order import picking_order
+from core.planners.gpa.segments import ObjectSegment, SceneSegments
+from core.planners.gpa.shape import roundness, sphericity
+from core.planners.gpa.suction import sector_spread
+
+
+def test_roundness_of_a_circle_is_one_and_of_a_square_pi_over_four() -> None:
+    t = np.linspace(0, 2 * np.pi, 720, endpoint=False)
+    circle = np.column_stack([np.cos(t), np.sin(t), np.zeros_like(t)])
+    assert abs(roundness(circle) - 1.0) < 1e-4
+    grid = np.stack(np.meshgrid(np.linspace(0, 1, 11), np.linspace(0, 1, 11)), -1).reshape(-1, 2)
+    square = np.column_stack([grid, np.zeros(len(grid))])
+    np.testing.assert_allclose(roundness(square), np.pi / 4, rtol=1e-9)
+
+
+def test_sphericity_of_one_normal_and_of_a_sphere() -> None:
+    flat = np.tile([0.0, 0.0, 1.0], (500, 1))
+    # every axis fills exactly one of 200 intervals
+    np.testing.assert_allclose(sphericity(flat, 200), 1 / 200)
+    rng = np.random.default_rng(0)
+    sphere = rng.normal(size=(20000, 3))
+    sphere /= np.linalg.norm(sphere, axis=1, keepdims=True)
+    assert sphericity(sphere, 200) > 0.95  # each component is uniform on [-1, 1] (Archimedes)
+
+
+def _segment(object_id: int, points: np.ndarray) -> ObjectSegment:
+    return ObjectSegment(object_id, points, np.tile([0, 0, 1.0], (len(points), 1)), len(points))
+
+
+def test_picking_order_matches_equation_one_by_hand() -> None:
+    rng = np.random.default_rng(1)
+    low = rng.uniform([0, 0, 0.0], [0.03, 0.03, 0.02], size=(200, 3))  # a low object
+    high = rng.uniform([0.1, 0, 0.0], [0.13, 0.03, 0.06], size=(100, 3))  # a taller, smaller one
+    intruder = np.array([[0.015, 0.015, 0.01]] * 50)  # 50 foreign points inside the low one's box
+    scene_points = np.vstack([low, high, intruder])
+    owner = np.r_[np.full(200, 1), np.full(100, 2), np.zeros(50, int)]
+    segments = SceneSegments((_segment(1, low), _segment(2, high)), scene_points, owner, "test")
+    terms = {t.id: t for t in picking_order(segments, 0.0, OrderConfig(continuity_eps=0.01))}
+    h = {}
+    for object_id, points in ((1, low), (2, high)):
+        z = np.sort(points[:, 2])
+        h[object_id] = z[: int(np.ceil(0.9 * len(z)))].mean()
+    np.testing.assert_allclose(terms[1].height, h[1] / max(h.values()))
+    np.testing.assert_allclose(terms[2].height, 1.0)
+    np.testing.assert_allclose(terms[1].surroundings, 200 / 250)
+    np.testing.assert_allclose(terms[2].surroundings, 1.0)
+    np.testing.assert_allclose(terms[2].volume, 0.5)
+    for t in terms.values():
+        np.testing.assert_allclose(t.g, (t.height + 1) * t.continuity * t.surroundings * t.volume)
+    order = picking_order(segments, 0.0, OrderConfig(continuity_eps=0.01))
+    assert [t.g for t in order] == sorted((t.g for t in order), reverse=True)
+
+
+def test_mask_opening_removes_a_one_cell_spur_and_keeps_a_block() -> None:
+    block = np.stack(np.meshgrid(np.arange(20), np.arange(20)), -1).reshape(-1, 2) * 0.001
+    spur = np.column_stack([np.arange(20, 30) * 0.001, np.full(10, 0.010)])
+    grid = grid_mask(np.vstack([block, spur]), 0.001, 3)
+    assert grid.mask.sum() == 400  # the 20 x 20 block survives, the 1-cell-wide spur does not
+    centre = grid.to_cells(np.array([[0.0095, 0.0095]]))
+    offsets = disc(5.0)
+    assert disc_coverage(grid.mask, centre, offsets)[0] == 1.0
+    edge = grid.to_cells(np.array([[0.0, 0.0095]]))
+    assert disc_coverage(grid.mask, edge, offsets)[0] < 0.7
+
+
+def test_sector_spread_sees_a_step_and_ignores_noise() -> None:
+    rng = np.random.default_rng(2)
+    offsets = rng.uniform(-0.01, 0.01, size=(4000, 2))
+    offsets = offsets[np.linalg.norm(offsets, axis=1) <= 0.01]
+    noise = rng.normal(0, 0.001, len(offsets))
+    assert sector_spread(offsets, noise, 0.01) < 0.0003
+    step = noise + np.where(offsets[:, 0] > 0.006, 0.004, 0.0)
+    assert sector_spread(offsets, step, 0.01) > 0.0015
