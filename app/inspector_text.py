@@ -4,11 +4,14 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from core.grasps import GraspSet, Prefilter
+
+if TYPE_CHECKING:
+    from app.records import Explanation
 
 LABEL_NAMES = {-1: "unlabeled", 0: "0 bad", 1: "1 mediocre", 2: "2 perfect"}
 UNLABELED = -1
@@ -46,34 +49,33 @@ def _value_text(value: float) -> str:
     return "nan" if not np.isfinite(value) else f"{value:.4g}"
 
 
-def explanation_text(rows: list[tuple[str, str]], explanation: dict[str, Any]) -> str:
+def explanation_text(rows: list[tuple[str, str]], explanation: Explanation) -> str:
     """The whole inspector as text: summary, features by group with ratings, the plots' data."""
     lines = [f"{name:<10} {value}" for name, value in rows]
     group = None
-    for feature in explanation["features"]:
-        if feature["group"] != group:
-            group = feature["group"]
+    for feature in explanation.features:
+        if feature.group != group:
+            group = feature.group
             lines.append(f"\n[{group}]")
-        rating = feature.get("rating") or ""
-        value = f"{_value_text(float(feature['value']))} {feature['unit']}"
-        lines.append(f"  {feature['name']:<34} {value:>16}  {rating}")
-    lines.append(f"\ncontact line angle  {explanation['line_angle_deg']:.1f} deg (image frame)")
-    for image, operators in explanation["peaks"].items():
+        rating = feature.rating or ""
+        value = f"{_value_text(feature.value)} {feature.unit}"
+        lines.append(f"  {feature.name:<34} {value:>16}  {rating}")
+    lines.append(f"\ncontact line angle  {explanation.line_angle_deg:.1f} deg (image frame)")
+    for image, operators in explanation.peaks.items():
         for operator, peaks in operators.items():
-            angles = np.asarray(peaks["angles_deg"], dtype=float)
+            angles = peaks.angles_deg
             shown = "  ".join(f"c{c + 1}: {_value_text(angles[c, 0])}, {_value_text(angles[c, 1])}" for c in range(2))
             lines.append(f"peaks {image:<9} {operator:<8} {shown} deg")
-    for image, profile in explanation["profiles"].items():
-        values = np.asarray(profile["values"], dtype=float)
-        jumps = np.asarray(profile["jump_indices"]).tolist()
+    for image, profile in explanation.profiles.items():
+        values = profile.values
         lines.append(
             f"profile {image:<9} {len(values)} samples, range {_value_text(np.nanmin(values))}–"
-            f"{_value_text(np.nanmax(values))}, jumps at {jumps} (threshold {profile['threshold']:g})"
+            f"{_value_text(np.nanmax(values))}, jumps at {profile.jump_indices.tolist()} (threshold {profile.threshold:g})"
         )
-    spheres = explanation["spheres"]
-    for name, centre, count in zip(spheres["names"], spheres["centres"], spheres["counts"]):
+    spheres = explanation.spheres
+    for name, centre, count in zip(spheres.names, spheres.centres, spheres.counts):
         lines.append(
             f"sphere {name:<22} centre ({', '.join(f'{c:.3f}' for c in centre)}) m, "
-            f"radius {1000 * spheres['radius']:.0f} mm, {int(count)} points"
+            f"radius {1000 * spheres.radius:.0f} mm, {int(count)} points"
         )
     return "\n".join(lines)

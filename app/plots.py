@@ -1,16 +1,19 @@
 """The thesis's visualiser (seed 001 §3.4, Figures 10–13) as plotly figures and an OpenCV image.
 
-Inputs are the dicts of ``core.planners.edge_pairs.explain``.
+Inputs are ``app.records.Explanation`` records.
 """
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import cv2
 import numpy as np
 import numpy.typing as npt
 import plotly.graph_objects as go
+
+if TYPE_CHECKING:
+    from app.records import Explanation
 
 OPERATOR_COLORS = {"sobel": "#1f77b4", "prewitt": "#ff7f0e", "roberts": "#2ca02c"}
 PEAK_COLORS = ("#2ca02c", "#e6be1e")  # thesis Fig. 10: green = first peak, yellow = second
@@ -46,23 +49,23 @@ def _figure(data: list[dict[str, Any]], layout: dict[str, Any]) -> go.Figure:
     return go.Figure({"data": data, "layout": layout})
 
 
-def histogram_figure(explanation: dict[str, Any], image: str, contact: int) -> go.Figure:
+def histogram_figure(explanation: Explanation, image: str, contact: int) -> go.Figure:
     """The 36-bin orientation histograms of one contact's patch, per operator (Fig. 12).
 
     The two chosen peaks of each operator are dotted lines, the contact line's angle is
     a solid purple line (and its opposite, 180° away, dashed).
     """
     data, shapes = [], []
-    for operator, weights in explanation["histograms"][image].items():
+    for operator, weights in explanation.histograms[image].items():
         weights = np.asarray(weights, dtype=np.float64)[contact]
         centres = (np.arange(len(weights)) + 0.5) * 360.0 / len(weights)
         data.append({
             "type": "scatter", "x": centres.tolist(), "y": weights.tolist(), "mode": "lines", "name": operator,
             "line": {"color": OPERATOR_COLORS.get(operator)},
         })
-        angles = np.asarray(explanation["peaks"][image][operator]["angles_deg"], dtype=np.float64)[contact]
+        angles = explanation.peaks[image][operator].angles_deg[contact]
         shapes += [_vline(float(a), PEAK_COLORS[rank], "dot") for rank, a in enumerate(angles) if np.isfinite(a)]
-    line_angle = float(explanation["line_angle_deg"]) % 360.0
+    line_angle = explanation.line_angle_deg % 360.0
     shapes.append(_vline(line_angle, LINE_COLOR, width=2.0))
     shapes.append(_vline((line_angle + 180.0) % 360.0, LINE_COLOR, "dash"))
     layout = _layout(f"c{contact + 1} {image} gradient orientations", "angle (deg)", "weight")
@@ -71,17 +74,17 @@ def histogram_figure(explanation: dict[str, Any], image: str, contact: int) -> g
     return _figure(data, layout)
 
 
-def profile_figure(explanation: dict[str, Any]) -> go.Figure:
+def profile_figure(explanation: Explanation) -> go.Figure:
     """Depth and intensity along the contact line, jumps marked (Fig. 13)."""
     data = []
     for image, axis, color in (("depth", "y", "#1f77b4"), ("intensity", "y2", "#7f7f7f")):
-        profile = explanation["profiles"][image]
-        values = np.asarray(profile["values"], dtype=np.float64)
+        profile = explanation.profiles[image]
+        values = profile.values
         data.append({
             "type": "scatter", "x": list(range(len(values))), "y": np.where(np.isfinite(values), values, None).tolist(),
             "mode": "lines", "name": image, "yaxis": axis, "line": {"color": color},
         })
-        jumps = np.asarray(profile["jump_indices"], dtype=np.intp)
+        jumps = profile.jump_indices
         if jumps.size:
             data.append({
                 "type": "scatter", "x": (jumps + 0.5).tolist(), "y": ((values[jumps] + values[jumps + 1]) / 2).tolist(),
@@ -94,7 +97,7 @@ def profile_figure(explanation: dict[str, Any]) -> go.Figure:
     return _figure(data, layout)
 
 
-def explanation_figures(explanation: dict[str, Any]) -> list[go.Figure]:
+def explanation_figures(explanation: Explanation) -> list[go.Figure]:
     """All plots of the inspector, in display order."""
     figures = [profile_figure(explanation)]
     for image in ("depth", "intensity"):
@@ -108,14 +111,14 @@ def _ray(u: float, v: float, angle_deg: float, length: float) -> tuple[tuple[int
     return (round(u), round(v)), (round(u + length * np.cos(a)), round(v + length * np.sin(a)))
 
 
-def pair_image(explanation: dict[str, Any], image: npt.NDArray[np.uint8] | None = None) -> npt.NDArray[np.uint8] | None:
+def pair_image(explanation: Explanation, image: npt.NDArray[np.uint8] | None = None) -> npt.NDArray[np.uint8] | None:
     """The 2D image around the pair (Fig. 10): the contact line, the 10×10 patches and each
     contact's two dominant depth-gradient angles (green first, yellow second)."""
-    rgb = image if image is not None else explanation.get("rgb")
+    rgb = image if image is not None else explanation.rgb
     if rgb is None:
         return None
     rgb = np.ascontiguousarray(rgb)
-    px = np.asarray(explanation["contacts_px"], dtype=np.int64)
+    px = explanation.contacts_px
     height, width = rgb.shape[:2]
     u0 = max(0, int(px[:, 0].min()) - PAIR_CROP_MARGIN)
     u1 = min(width, int(px[:, 0].max()) + PAIR_CROP_MARGIN)
@@ -125,9 +128,9 @@ def pair_image(explanation: dict[str, Any], image: npt.NDArray[np.uint8] | None 
     scale = PAIR_IMAGE_WIDTH / max(1, crop.shape[1])
     crop = cv2.resize(crop, (PAIR_IMAGE_WIDTH, max(1, round(crop.shape[0] * scale))), interpolation=cv2.INTER_NEAREST)
     local = (px - [u0, v0]) * scale
-    half_patch = np.asarray(explanation["patches"]["depth"]).shape[-1] / 2 * scale
+    half_patch = explanation.patches["depth"].shape[-1] / 2 * scale
     cv2.line(crop, tuple(local[0].astype(int)), tuple(local[1].astype(int)), (142, 68, 173), 2, cv2.LINE_AA)
-    peaks = np.asarray(explanation["peaks"]["depth"]["sobel"]["angles_deg"])
+    peaks = explanation.peaks["depth"]["sobel"].angles_deg
     for c in range(2):
         u, v = local[c]
         cv2.rectangle(

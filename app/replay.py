@@ -24,7 +24,6 @@ ROBOT_ROOT = f"{REPLAY_ROOT}/robot"
 PYBULLET_DATA_PREFIX = "pybullet_data:"
 HULL_PREFIX = "hull:"
 HULL_COLOR = (200, 160, 90)
-SPEEDS = ("0.25x", "0.5x", "1x", "2x")
 
 
 def _pybullet_data() -> Path:
@@ -33,9 +32,12 @@ def _pybullet_data() -> Path:
     return Path(pybullet_data.getDataPath())
 
 
-@functools.lru_cache(maxsize=4)
 def robot_urdf(reference: str):
-    """The yourdfpy URDF of a trace's robot, with ``package://`` mapped to pybullet_data."""
+    """A new yourdfpy URDF of a trace's robot, with ``package://`` mapped to pybullet_data.
+
+    Not cached across clients: ViserUrdf poses the URDF object it is given, so each
+    client's replay needs its own (concurrent replays would otherwise move one robot).
+    """
     import yourdfpy
 
     if reference == ARM_ROBOT_URDF:
@@ -89,6 +91,7 @@ class ReplayPlayer:
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self.on_frame: list = []  # callbacks(frame) for the scrub slider
+        self._urdfs: dict[str, object] = {}  # this client's own robot models, by trace reference
 
     @property
     def n_frames(self) -> int:
@@ -100,7 +103,10 @@ class ReplayPlayer:
         with self._lock, self.client.atomic():
             self.trace = trace
             self._robot_root = self.client.scene.add_frame(ROBOT_ROOT, show_axes=False)
-            self._robot = ViserUrdf(self.client, robot_urdf(trace.robot_urdf), root_node_name=ROBOT_ROOT)
+            urdf = self._urdfs.get(trace.robot_urdf)
+            if urdf is None:
+                urdf = self._urdfs[trace.robot_urdf] = robot_urdf(trace.robot_urdf)
+            self._robot = ViserUrdf(self.client, urdf, root_node_name=ROBOT_ROOT)
             for i, (urdf, scale) in enumerate(zip(trace.object_urdfs, trace.object_scales)):
                 name = f"{REPLAY_ROOT}/object_{i}"
                 if urdf.startswith(HULL_PREFIX):

@@ -59,6 +59,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))  # ws_timing
 from ws_timing import Frame, FrameLog, carrying, carrying_any_uuid
 
 import app.plots as app_plots
+from app import intents
 from app.candidates_view import (
     CANDIDATES_NODE,
     HIGHLIGHT,
@@ -206,15 +207,16 @@ class Bench:
         self.page = page
         self.log = log
         self.session = next(iter(app.sessions.values()))
-        self.controller = self.session.inspection
+        self.controller = self.session  # its state, panels and handlers
+        self.panel = self.session.inspection  # the planner/colour/filter/selection widgets
         self.client = self.session.client
-        inspector = self.controller.inspector
+        inspector = self.session.inspector
         self.inspector_uuids = {
             uuid_of(inspector.gui_summary), uuid_of(inspector.gui_features),
             uuid_of(inspector.gui_pair_image),
         }
         self.series: dict[str, Series] = {}
-        self.calls = {**calls, "select": timed_calls(self.controller, "select")}
+        self.calls = {**calls, "select": timed_calls(self.session, "_select")}
 
     def s(self, key: str, label: str) -> Series:
         return self.series.setdefault(key, Series(label))
@@ -244,7 +246,7 @@ class Bench:
         trigger; ``n_before`` is the number of select() calls before it): select() in all,
         and its explain() and plot-building parts.
         """
-        uuids = self.inspector_uuids | {uuid_of(p) for p in self.controller.inspector.gui_plots}
+        uuids = self.inspector_uuids | {uuid_of(p) for p in self.session.inspector.gui_plots}
         predicate = carrying_any_uuid(uuids)
         first = self.wait(predicate, since)
         self.settle()
@@ -259,13 +261,11 @@ class Bench:
 
     def rebuild_glyphs(self, colors: npt.NDArray[np.uint8]) -> None:
         """The baseline: remove the batched node and add it again (in one atomic frame)."""
-        controller = self.controller
+        layer, state = self.session.candidates, self.session.state
         with self.client.atomic():
-            controller.glyphs.remove()
-            controller.glyphs = add_candidates(
-                self.client.scene, controller.state.grasps, colors, controller.state.mask
-            )
-            controller._bind_click(controller.glyphs)
+            layer.glyphs.remove()
+            layer.glyphs = add_candidates(self.client.scene, state.grasps, colors, state.mask)
+            layer._bind_click(layer.glyphs)
         self.client.flush()
 
     # ------------------------------------------------------------------ 1. colour-by
@@ -274,20 +274,20 @@ class Bench:
         controller = self.controller
         grasps = controller.state.grasps
         options = [*COLOR_OPTIONS, *grasps.feature_names[:N_FEATURE_OPTIONS]]
-        color_uuid = uuid_of(controller.gui.gui_color_by)
+        color_uuid = uuid_of(self.panel.gui.gui_color_by)
         update = carrying(False, type="SceneNodeUpdateMessage", name=CANDIDATES_NODE, update="batched_colors")
         created = carrying(False, type="BatchedMeshesMessage", name=CANDIDATES_NODE)
         cycle = iter(options * (3 * reps))
 
         def colours(option: str) -> npt.NDArray[np.uint8]:
-            return candidate_colors(grasps, controller.state.labels, option, self.app.units)[0]
+            return candidate_colors(grasps, controller.state.labels, option, self.app.services.units)[0]
 
         def next_option() -> str:
             """The next option whose colours differ from those shown (equal ones send nothing)."""
-            shown = np.asarray(controller.glyphs.batched_colors)
+            shown = np.asarray(controller.candidates.glyphs.batched_colors)
             while True:
                 option = next(cycle)
-                if option != controller.gui.gui_color_by.value and not np.array_equal(colours(option), shown):
+                if option != controller.state.color_by and not np.array_equal(colours(option), shown):
                     return option
 
         for _ in range(reps):
@@ -300,11 +300,12 @@ class Bench:
             self.s("colour_ui", "browser dropdown → colours received").add(frame.t - sent.t, frame.size)
             self.settle()
 
-            # (b) from Python: the same callback path (assigning the dropdown runs it)
+            # (b) from Python: the same intent the dropdown sends, applied under the session's lock
             option = next_option()
             since = self.log.mark()
             t0 = time.perf_counter()
-            controller.gui.gui_color_by.value = option
+            with controller._lock:
+                controller.on_set_color_by(intents.SetColorBy(option))
             t1 = time.perf_counter()
             frame = self.wait(update, since)
             self.s("colour_py", "Python colour-by → colours received").add(frame.t - t0, frame.size)
@@ -327,8 +328,7 @@ class Bench:
     # ------------------------------------------------------------------ 2. selection
 
     def select_next(self, reps: int) -> None:
-        controller = self.controller
-        next_uuid = uuid_of(controller.gui.gui_next)
+        next_uuid = uuid_of(self.panel.gui.gui_next)
         # Warm-up: the first selection creates the plots and ships plotly.js (~1.7 MB).
         since = self.log.mark()
         click(self.page, "Next")
@@ -349,13 +349,14 @@ class Bench:
         order = grasps.order()
         created = carrying(False, type="BatchedMeshesMessage", name=CANDIDATES_NODE)
         colors, _ = candidate_colors(
-            grasps, controller.state.labels, controller.gui.gui_color_by.value, self.app.units
+            grasps, controller.state.labels, controller.state.color_by, self.app.services.units
         )
         for rep in range(reps):
             index = int(order[2 * rep + 20])
             since, n_before = self.log.mark(), len(self.calls["select"])
             t0 = time.perf_counter()
-            controller.select(index)
+            with controller._lock:
+                controller._select(index)
             t1 = time.perf_counter()
             _, last = self.inspector_frames(since, "python", n_before)
             self.s("select_py", "Python select → inspector received").add(last.t - t0)
@@ -369,7 +370,8 @@ class Bench:
             since, n_before = self.log.mark(), len(self.calls["select"])
             t0 = time.perf_counter()
             self.rebuild_glyphs(highlighted)
-            controller.select(index)
+            with controller._lock:
+                controller._select(index)
             _, last = self.inspector_frames(since, "baseline", n_before)
             node = self.log.find(created, since)[0]
             self.s("select_base", "baseline select + remove/re-add → all received").add(
@@ -436,8 +438,8 @@ class Bench:
     # ------------------------------------------------------------------ 3. scene load
 
     def scene_load(self, scenes: tuple[str, ...]) -> None:
-        plan_calls, rank_calls = self.calls["plan_scene"], self.calls["rank"]
-        scene_uuid = uuid_of(self.session.gui.gui_scene)
+        plan_calls, rank_calls = self.calls["plan"], self.calls["rank"]
+        scene_uuid = uuid_of(self.session.scene_panel.gui.gui_scene)
         created = carrying(False, type="BatchedMeshesMessage", name=CANDIDATES_NODE)
         for name in scenes:
             plans_before, ranks_before = len(plan_calls), len(rank_calls)
@@ -447,13 +449,13 @@ class Bench:
             frame = self.wait(created, since)
             self.s("scene_ui", "browser Scene → candidates received").add(frame.t - sent.t, frame.size)
             planned, ranked = plan_calls[plans_before], rank_calls[ranks_before]
-            self.s("scene_plan", "planning (plan_scene minus ranking), wall").add(planned.wall - ranked.wall)
-            self.s("scene_plan_cpu", "planning, CPU time of its thread").add(planned.cpu - ranked.cpu)
+            self.s("scene_plan", "planning (services.plan), wall").add(planned.wall)
+            self.s("scene_plan_cpu", "planning, CPU time of its thread").add(planned.cpu)
             self.s("scene_rank", "ranking").add(ranked.wall)
             self.s("scene_before", "message sent → planning starts (scene load, depth, cloud)").add(
                 planned.start - sent.t
             )
-            self.s("scene_after", "planning done → candidates received").add(frame.t - planned.end)
+            self.s("scene_after", "planning and ranking done → candidates received").add(frame.t - ranked.end)
             self.settle()
             self.look_away()
 
@@ -571,7 +573,7 @@ def main() -> None:
         planner=PlannerDefaults(sample_size=args.sample, seed=0),
     )
     app = GraspLabApp(config)
-    calls = {name: timed_calls(app, name) for name in ("plan_scene", "rank", "explain")}
+    calls = {name: timed_calls(app.services, name) for name in ("plan", "rank", "explain")}
     calls["figures"] = timed_calls(app_plots, "explanation_figures")
     try:
         with sync_playwright() as playwright:
@@ -588,7 +590,7 @@ def main() -> None:
                 )
                 page_load = first.t - t0
                 session = next(iter(app.sessions.values()))
-                total = len(session.inspection.state.grasps)
+                total = len(session.state.grasps)
                 wait_for_count(page, total, total)
                 dismiss_sign_in(page)
                 print(f"page load → {total:,} candidates received: {page_load:.2f} s "

@@ -31,6 +31,7 @@ import logging
 import multiprocessing
 from collections.abc import Callable
 from concurrent.futures import Future, ProcessPoolExecutor
+from concurrent.futures import TimeoutError as FutureTimeout
 from typing import Any
 
 from core.errors import GraspLabError
@@ -132,10 +133,12 @@ class Backend:
             return self._pool.submit(fn, *args)
         return (fn, args)  # in-process: run lazily, in order, when the result is read
 
-    def result(self, handle: Any) -> Any:
-        """The value of a submitted call (waits for it).
+    def result(self, handle: Any, timeout: float | None = None) -> Any:
+        """The value of a submitted call (waits for it, at most ``timeout`` seconds in a pool).
 
         Raises:
+            TimeoutError: a pool call ran past ``timeout``; the pool's workers were
+                stopped and replaced by fresh ones (calls in flight on them fail).
             Exception: whatever the call raised (for Ray, the task's original
                 exception, with Ray's remote traceback as its cause).
         """
@@ -148,9 +151,23 @@ class Backend:
                     raise cause from exc
                 raise
         if isinstance(handle, Future):
-            return handle.result()
+            try:
+                return handle.result(timeout=timeout)
+            except FutureTimeout:
+                self._replace_pool()
+                raise TimeoutError(f"a worker ran past {timeout:g} s; it was stopped and replaced") from None
         fn, args = handle
         return fn(*args)
+
+    def _replace_pool(self) -> None:
+        """Kill the pool's worker processes (a hung call holds one) and start a fresh pool."""
+        pool = self._pool
+        if pool is None:
+            return
+        for process in list((getattr(pool, "_processes", None) or {}).values()):
+            process.terminate()
+        pool.shutdown(wait=False, cancel_futures=True)
+        self._pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=multiprocessing.get_context("spawn"))
 
     def close(self) -> None:
         """Stop the pool; disconnect from Ray if this backend connected (a cluster keeps running)."""

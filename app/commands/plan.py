@@ -213,8 +213,9 @@ def _plan_registered(planner: str, loaded: Any, top: int, format: str | None, sa
 def _explain_text(single, details: dict[str, Any], table_z: float) -> str:
     """The browser inspector's content for one candidate (a one-row GraspSet), as text."""
     from app.inspector_text import UNLABELED, explanation_text, summary_rows
+    from app.records import Explanation
 
-    return explanation_text(summary_rows(single, 0, UNLABELED, None, table_z), details)
+    return explanation_text(summary_rows(single, 0, UNLABELED, None, table_z), Explanation.from_core(details, table_z))
 
 
 def _band(band: Any, unit: str) -> str:

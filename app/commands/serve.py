@@ -31,6 +31,8 @@ def serve(
     default_model: bool = True,
     db: Path = Path("labels.sqlite"),
     labeling_token: str | None = None,
+    labelers: Path | None = None,
+    select: str | None = None,
 ) -> int:
     """Serve GraspLab in the browser.
 
@@ -49,17 +51,28 @@ def serve(
         db: the label store (SQLite), created on first use.
         labeling_token: clients must enter this token to label, train or simulate; others
             view read-only. Defaults to the GRASPLAB_TOKEN environment variable.
+        labelers: a JSON file of labeler name -> token: each name then needs its own token
+            to label (without it, labeler names are self-asserted).
+        select: open with the candidate of this key selected (in the start scene, at the
+            default sample and seed).
     """
+    from app.permissions import load_labelers
     from app.scene_view import ViewStyle
-    from app.server import GraspLabApp, PlannerDefaults, ServeConfig
+    from app.server import GraspLabApp, PlannerBounds, PlannerDefaults, ServeConfig
 
     if not 0 < port < 65536:
         raise ValueError(f"--port: expected 1..65535, got {port}")
     if scenes_dir is not None and not scenes_dir.is_dir():
         raise ValueError(f"--scenes-dir: {scenes_dir} is not a folder")
     logging.getLogger("grasplab").setLevel(logging.INFO)
-    if sample < 1:
-        raise ValueError(f"--sample: expected a positive integer, got {sample}")
+    bounds = PlannerBounds()
+    if not bounds.min_sample_size <= sample <= bounds.max_sample_size:
+        raise ValueError(f"--sample: expected {bounds.min_sample_size}..{bounds.max_sample_size}, got {sample}")
+    if not 0 <= seed <= bounds.max_seed:
+        raise ValueError(f"--seed: expected 0..{bounds.max_seed}, got {seed}")
+    if select is not None and not select.strip():
+        raise ValueError("--select: expected a candidate key, e.g. edge:312,118:355,120")
+    labeler_tokens = load_labelers(labelers) if labelers is not None else None
     for path in model:
         if not path.is_file():
             raise ValueError(f"--model: {path} is not a file")
@@ -70,7 +83,7 @@ def serve(
     config = ServeConfig(
         scene=scene, host=host, port=port, scenes_dir=scenes_dir, style=ViewStyle(max_points=max_points),
         planner=PlannerDefaults(sample_size=sample, seed=seed), models=tuple(model), db=db,
-        labeling_token=token,
+        labeling_token=token, labelers=labeler_tokens, select=select.strip() if select else None,
     )
     app = GraspLabApp(config)
     print(f"GraspLab: open http://{'localhost' if host == '127.0.0.1' else host}:{app.port}", flush=True)

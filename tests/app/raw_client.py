@@ -33,6 +33,11 @@ class RawViserClient:
     def __init__(self, url: str) -> None:
         self.url = url.replace("http://", "ws://")
         self.components: dict[str, str] = {}  # label -> uuid
+        self.values: dict[str, object] = {}  # uuid -> the value the server last sent
+        self.labels: dict[str, str] = {}  # uuid -> label, of every input
+        self.commands: dict[str, str] = {}  # command label -> uuid
+        self.forms: dict[str, str] = {}  # form label -> uuid
+        self.notifications: list[tuple[str, str]] = []  # (title, body), in arrival order
 
     async def __aenter__(self) -> RawViserClient:
         self.ws = await websockets.connect(
@@ -64,9 +69,39 @@ class RawViserClient:
             except TimeoutError:
                 continue
             for message in decode_frame(data):
-                props = message.get("props")
-                if isinstance(props, dict) and isinstance(props.get("label"), str) and "value" in message:
-                    self.components.setdefault(props["label"], message["uuid"])
+                self._read(message)
+
+    def _read(self, message: dict[str, Any]) -> None:
+        props = message.get("props")
+        kind = message.get("type", "")
+        if isinstance(props, dict) and isinstance(props.get("label"), str) and "value" in message:
+            self.components.setdefault(props["label"], message["uuid"])
+            self.labels[message["uuid"]] = props["label"]
+            self.values[message["uuid"]] = message["value"]
+        elif kind == "GuiUpdateMessage" and "value" in message.get("updates", {}):
+            self.values[message["uuid"]] = message["updates"]["value"]
+        elif kind == "RegisterCommandMessage" and isinstance(props, dict):
+            self.commands[str(props.get("label"))] = message["uuid"]
+        elif kind == "GuiFormMessage" and isinstance(props, dict):
+            self.forms[str(props.get("label"))] = message["uuid"]
+        elif kind == "NotificationShowMessage" and isinstance(props, dict):
+            self.notifications.append((str(props.get("title", "")), str(props.get("body", ""))))
+
+    async def trigger(self, label: str) -> None:
+        """Send the message a hotkey (or the command palette) sends for the command ``label``."""
+        await self.send({"type": "CommandTriggerMessage", "uuid": self.commands[label]})
+
+    async def submit_form(self, label: str) -> None:
+        """Send the message Enter in a form's text box sends."""
+        await self.send({"type": "GuiFormSubmitMessage", "uuid": self.forms[label]})
+
+    async def click_node(self, name: str, instance_index: int | None) -> None:
+        """Send the message a click on a scene node (one instance of a batched node) sends."""
+        await self.send({
+            "type": "SceneNodeClickMessage", "name": name, "instance_index": instance_index,
+            "ray_origin": (0.0, 0.0, 1.0), "ray_direction": (0.0, 0.0, -1.0), "screen_pos": (0.5, 0.5),
+            "modifier": None,
+        })
 
     async def update(self, label: str, value: object) -> None:
         """Send the update a browser sends when the component labelled ``label`` changes."""

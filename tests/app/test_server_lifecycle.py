@@ -50,11 +50,11 @@ def test_scene_switches_replace_nodes_and_disconnect_frees_session(app: GraspLab
 
     async def run() -> None:
         async with RawViserClient(url) as client:
-            await wait_until(client, lambda: getattr(session(), 'inspection', None) is not None and session().inspection.state.grasps is not None)
+            await wait_until(client, lambda: session() is not None and session().state.grasps is not None)
             await client.collect(1.0)
             for name in (SCENES[1], SCENES[0], SCENES[1], SCENES[0]):
                 await client.update("Scene", name)
-                await wait_until(client, lambda name=name: session().inspection.state.scene_name == name)
+                await wait_until(client, lambda name=name: session().state.grasps_scene == name)
                 await client.collect(1.0)
                 node_counts.append(len(session().client.scene._handle_from_node_name))
 

@@ -97,10 +97,12 @@ def test_top_n_brute_force() -> None:
 def test_score_rank_and_filtered_order() -> None:
     grasps = make_grasps()
     rank = score_rank(grasps)
-    # scores 0.5, 2.0, -1.0, 2.0, 0.0, 1.0; the tie 1 vs 3 goes to the smaller key.
-    np.testing.assert_array_equal(rank, [3, 0, 5, 1, 4, 2])
+    # scores 0.5, 2.0, -1.0, 2.0, 0.0, 1.0 and prefilter 0, 0, 1, 3, 0, 2: the unmarked
+    # 1, 0, 4 come first by score, then the marked 3, 5, 2 (a marked candidate never ranks
+    # above an unmarked one, whatever its score).
+    np.testing.assert_array_equal(rank, [1, 0, 5, 3, 2, 4])
     mask = np.array([True, False, True, True, False, True])
-    np.testing.assert_array_equal(filtered_order(grasps, mask), [3, 5, 0, 2])
+    np.testing.assert_array_equal(filtered_order(grasps, mask), [0, 3, 5, 2])
 
 
 def test_filter_state_round_trip() -> None:

@@ -1,0 +1,172 @@
+"""The Planner, Colour, Filters and Selection panels of the inspection view."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import viser
+
+from app import intents
+from app.colormap import UNLABELED, legend_gradient
+from app.config import PlannerBounds
+from app.markup import md_text
+from app.state import (
+    MAX_TOP_N,
+    NO_RANGE,
+    ORDER_MODES,
+    RANGE_STEPS,
+    ClientState,
+    color_options,
+    range_options,
+)
+from app.view_model import LABEL_FILTERS, Legend, count_line
+from app.widgets import Dispatch, on_press, on_value, show, show_options
+
+
+@dataclass
+class InspectionGui:
+    """Handles of the planner, colour, filter and selection panels."""
+
+    gui_sample: viser.GuiNumberHandle
+    gui_seed: viser.GuiNumberHandle
+    gui_ranker: viser.GuiDropdownHandle
+    gui_replan: viser.GuiButtonHandle
+    gui_progress: viser.GuiProgressBarHandle
+    gui_color_by: viser.GuiDropdownHandle
+    gui_legend_image: viser.GuiImageHandle
+    gui_legend_text: viser.GuiMarkdownHandle
+    gui_top_n: viser.GuiSliderHandle
+    gui_range_feature: viser.GuiDropdownHandle
+    gui_range: viser.GuiMultiSliderHandle
+    gui_labels: viser.GuiDropdownHandle
+    gui_hide_prefiltered: viser.GuiCheckboxHandle
+    gui_count: viser.GuiMarkdownHandle
+    gui_order: viser.GuiDropdownHandle
+    gui_prev: viser.GuiButtonHandle
+    gui_next: viser.GuiButtonHandle
+    gui_key: viser.GuiTextHandle
+    gui_jump: viser.GuiButtonHandle
+
+
+class InspectionPanel:
+    """Planner settings, colour-by with its legend, filters with the count, and selection."""
+
+    def __init__(
+        self, client: viser.ClientHandle, dispatch: Dispatch, state: ClientState, bounds: PlannerBounds,
+        rankers: list[str],
+    ) -> None:
+        gui = client.gui
+        with gui.add_folder("Planner"):
+            gui_sample = gui.add_number(
+                "Sample size", initial_value=state.sample_size, min=bounds.min_sample_size,
+                max=bounds.max_sample_size, step=100,
+            )
+            gui_seed = gui.add_number("Seed", initial_value=state.seed, min=0, max=bounds.max_seed, step=1)
+            gui_ranker = gui.add_dropdown("Ranker", rankers, initial_value=state.ranker)
+            gui_replan = gui.add_button("Re-plan", hint="Run the planner again with this sample size and seed")
+            gui_progress = gui.add_progress_bar(0.0, visible=False)
+        with gui.add_folder("Colour"):
+            gui_color_by = gui.add_dropdown("Colour by", ("score",), initial_value="score")
+            gui_legend_image = gui.add_image(legend_gradient(), label=None)
+            gui_legend_text = gui.add_markdown("")
+        with gui.add_folder("Filters"):
+            gui_top_n = gui.add_slider("Top N (0 = all)", min=0, max=MAX_TOP_N, step=1, initial_value=0)
+            gui_range_feature = gui.add_dropdown("Range on", (NO_RANGE,), initial_value=NO_RANGE)
+            gui_range = gui.add_multi_slider(
+                "Range", min=0.0, max=1.0, step=1.0 / RANGE_STEPS, initial_value=(0.0, 1.0), disabled=True
+            )
+            gui_labels = gui.add_dropdown("Show", LABEL_FILTERS, initial_value="all")
+            gui_hide_prefiltered = gui.add_checkbox("Hide prefiltered", initial_value=False)
+            gui_count = gui.add_markdown("")
+        with gui.add_folder("Selection"):
+            gui_order = gui.add_dropdown("Order", ORDER_MODES, initial_value=state.order)
+            gui_prev = gui.add_button("Previous")
+            gui_next = gui.add_button("Next")
+            gui_key = gui.add_text("Key", initial_value="")
+            gui_jump = gui.add_button("Jump to key")
+        self.gui = InspectionGui(
+            gui_sample, gui_seed, gui_ranker, gui_replan, gui_progress, gui_color_by, gui_legend_image,
+            gui_legend_text, gui_top_n, gui_range_feature, gui_range, gui_labels, gui_hide_prefiltered,
+            gui_count, gui_order, gui_prev, gui_next, gui_key, gui_jump,
+        )
+        on_value(gui_sample, dispatch, lambda v: intents.SetSampleSize(v))
+        on_value(gui_seed, dispatch, lambda v: intents.SetSeed(v))
+        on_value(gui_ranker, dispatch, lambda v: intents.SetRanker(v))
+        on_press(gui_replan, dispatch, lambda: intents.Replan())
+        on_value(gui_color_by, dispatch, lambda v: intents.SetColorBy(v))
+        on_value(gui_top_n, dispatch, lambda v: intents.SetTopN(v))
+        on_value(gui_range_feature, dispatch, lambda v: intents.SetRangeFeature(v))
+        on_value(gui_range, dispatch, lambda v: intents.SetRange(v))
+        on_value(gui_labels, dispatch, lambda v: intents.SetLabelFilter(v))
+        on_value(gui_hide_prefiltered, dispatch, lambda v: intents.SetHidePrefiltered(v))
+        on_value(gui_order, dispatch, lambda v: intents.SetOrder(v))
+        on_press(gui_prev, dispatch, lambda: intents.Step(-1))
+        on_press(gui_next, dispatch, lambda: intents.Step(+1))
+        on_press(gui_jump, dispatch, lambda: intents.JumpToKey(gui_key.value))
+
+    # ------------------------------------------------------------------ rendering
+
+    def render_planner(self, state: ClientState, rankers: list[str]) -> None:
+        show(self.gui.gui_sample, state.sample_size)
+        show(self.gui.gui_seed, state.seed)
+        show_options(self.gui.gui_ranker, rankers, state.ranker)
+
+    def render_options(self, state: ClientState, range_bounds: tuple[float, float]) -> None:
+        """Colour-by and range options of the shown candidates, and the range slider's extent."""
+        show_options(self.gui.gui_color_by, color_options(state), state.color_by)
+        feature = state.filters.range_feature
+        show_options(self.gui.gui_range_feature, range_options(state), feature or NO_RANGE)
+        slider = self.gui.gui_range
+        if feature is None:
+            slider.disabled = True
+            return
+        lo, hi = range_bounds
+        if (slider.min, slider.max) != (lo, hi):
+            slider.min, slider.max = lo, hi
+            slider.step = (hi - lo) / RANGE_STEPS
+        slider.disabled = False
+
+    def render_filters(self, state: ClientState) -> None:
+        filters = state.filters
+        show(self.gui.gui_top_n, min(filters.top_n, MAX_TOP_N))
+        show(self.gui.gui_labels, filters.labels)
+        show(self.gui.gui_hide_prefiltered, filters.hide_prefiltered)
+        show(self.gui.gui_order, state.order)
+        if filters.range_feature is not None:
+            slider = self.gui.gui_range
+            lo = max(slider.min, filters.range_lo)
+            hi = min(slider.max, filters.range_hi)
+            show(self.gui.gui_range, (float(lo), float(hi)))
+
+    def render_count(self, state: ClientState) -> None:
+        grasps = state.grasps
+        total = 0 if grasps is None else len(grasps)
+        shown = int(state.mask.sum())
+        labeled = int((state.labels != UNLABELED).sum())
+        self.gui.gui_count.content = f"{count_line(shown, total)} · {labeled:,} labeled"
+
+    def render_legend(self, legend: Legend) -> None:
+        if legend.kind == "continuous":
+            unit = f" {md_text(legend.unit)}" if legend.unit else ""
+            self.gui.gui_legend_image.visible = True
+            self.gui.gui_legend_text.content = (
+                f"**{md_text(legend.title)}** · min {legend.lo:.4g}{unit} · max {legend.hi:.4g}{unit}"
+            )
+        else:
+            self.gui.gui_legend_image.visible = False
+            chips = " ".join(f'<span style="color:rgb{color}">■</span> {name}' for name, color in legend.categories)
+            self.gui.gui_legend_text.content = f"**{md_text(legend.title)}** · {chips}"
+
+    def render_key(self, key: str | None) -> None:
+        show(self.gui.gui_key, key or "")
+
+    def progress(self, percent: float | None) -> None:
+        """Show the planner's progress (None hides it)."""
+        bar = self.gui.gui_progress
+        if percent is None:
+            bar.visible = False
+            self.gui.gui_replan.disabled = False
+        else:
+            bar.visible = True
+            bar.value = float(min(100.0, max(0.0, percent)))
+            self.gui.gui_replan.disabled = True

@@ -1,0 +1,92 @@
+"""The Scene panel: the scene dropdown, depth-filter switches, status line and images; and
+the scene's cloud, table and frustum in 3D."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+import viser
+
+from app import intents
+from app.markup import md_text
+from app.scene_view import ViewStyle, depth_false_colour, draw_scene, view_camera
+from app.state import FILL_MODES, ClientState
+from app.widgets import Dispatch, on_value, show, show_options
+from core.scene import Scene
+
+GUI_IMAGE_WIDTH = 320  # px, images in the side panel are downsized to this width
+
+
+def downsize(image: np.ndarray, width: int = GUI_IMAGE_WIDTH) -> np.ndarray:
+    """Resize an image to ``width`` pixels wide, keeping its aspect ratio."""
+    import cv2
+
+    height = max(1, round(image.shape[0] * width / image.shape[1]))
+    return cv2.resize(image, (width, height), interpolation=cv2.INTER_AREA)
+
+
+@dataclass
+class SceneGui:
+    """Handles of the scene panel."""
+
+    gui_scene: viser.GuiDropdownHandle
+    gui_status: viser.GuiMarkdownHandle
+    gui_filtered: viser.GuiCheckboxHandle
+    gui_median: viser.GuiCheckboxHandle
+    gui_fill: viser.GuiDropdownHandle
+    gui_rgb: viser.GuiImageHandle
+    gui_depth: viser.GuiImageHandle
+
+
+class ScenePanel:
+    """The Scene folder and the scene's 3D nodes of one client."""
+
+    def __init__(self, client: viser.ClientHandle, dispatch: Dispatch, names: list[str], start: str) -> None:
+        self.client = client
+        gui = client.gui
+        with gui.add_folder("Scene"):
+            gui_scene = gui.add_dropdown("Scene", names, initial_value=start)
+            gui_status = gui.add_markdown("")
+            gui_filtered = gui.add_checkbox("Filtered depth", initial_value=True)
+            gui_median = gui.add_checkbox("Median 7×7", initial_value=True)
+            gui_fill = gui.add_dropdown("Hole fill", FILL_MODES, initial_value="far")
+            blank = np.zeros((24, 32, 3), dtype=np.uint8)
+            with gui.add_folder("Images", expand_by_default=False):
+                gui_rgb = gui.add_image(blank, label="RGB")
+                gui_depth = gui.add_image(blank, label="Depth (false colour)")
+        self.gui = SceneGui(gui_scene, gui_status, gui_filtered, gui_median, gui_fill, gui_rgb, gui_depth)
+        on_value(gui_scene, dispatch, lambda v: intents.OpenScene(v))
+        on_value(gui_filtered, dispatch, lambda v: intents.SetDepthFiltered(v))
+        on_value(gui_median, dispatch, lambda v: intents.SetMedian(v))
+        on_value(gui_fill, dispatch, lambda v: intents.SetFill(v))
+
+    def render(self, state: ClientState, names: list[str] | None = None) -> None:
+        """Set the controls from the state."""
+        if names is not None:
+            show_options(self.gui.gui_scene, names, state.scene_name or self.gui.gui_scene.value)
+        elif state.scene_name is not None:
+            show(self.gui.gui_scene, state.scene_name)
+        view = state.depth_view
+        show(self.gui.gui_filtered, view.filtered)
+        show(self.gui.gui_median, view.median)
+        show(self.gui.gui_fill, view.fill)
+
+    def show_scene(self, scene: Scene, depth: npt.NDArray[np.float32], style: ViewStyle, frame_camera: bool) -> None:
+        """Draw the scene with this depth; move the camera to it when ``frame_camera``."""
+        if frame_camera:
+            self.gui.gui_rgb.image = downsize(scene.rgb)
+            position, target = view_camera(scene)
+            self.client.camera.position = position
+            self.client.camera.look_at = target
+        with self.client.atomic():
+            draw_scene(self.client.scene, scene, depth, style)
+        self.gui.gui_depth.image = downsize(depth_false_colour(depth))
+        valid = float(np.isfinite(depth).mean())
+        n_objects = len(scene.objects)
+        self.gui.gui_status.content = (
+            f"**{md_text(scene.name)}** · {scene.shape[1]}×{scene.shape[0]} · valid depth {100 * valid:.1f} %"
+            f" · {n_objects} object{'s' if n_objects != 1 else ''}"
+        )
+        self.client.flush()

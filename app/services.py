@@ -1,0 +1,320 @@
+"""What every session shares, with no viser: the scene catalogue, planning and ranking with
+their caches, models, the label store, training and the simulator.
+
+Sessions call these; nothing here knows a GUI or a client. Results are typed records
+(``GraspSet``, ``Explanation``, ``TrainReport``, ``GraspOutcome``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import logging
+import threading
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+import numpy.typing as npt
+
+from app.cache import LRU
+from app.config import ServeConfig
+from app.records import Explanation, TrainReport, TrainRow
+from core.grasps import GraspSet
+from core.scene import Scene
+from core.scene_io import (
+    default_scene_name,
+    load_any,
+    resolve_scene,
+    scene_content_hash,
+    shipped_scene_names,
+    static_scenes_dir,
+)
+
+logger = logging.getLogger("grasplab.app")
+HEURISTIC = "heuristic"
+SCENE_CACHE_SIZE = 8  # scenes (and their feature contexts) kept decoded in memory
+MODEL_CACHE_SIZE = 16
+SIM_SEED = 0  # the browser's sim runs are deterministic
+SIM_WORKERS = 2  # worker processes for "Run in sim"
+SIM_TIMEOUT_S = 300.0  # a trial is bounded by step counts; this only guards a hung worker
+
+Progress = Callable[[float, str], None]
+
+
+class NotInCatalogue(ValueError):
+    """A scene name the catalogue does not offer (the text never says whether a path exists)."""
+
+
+class SceneCatalog:
+    """The scenes a client may open: folders under ``scenes_dir``, the shipped ones, and
+    the server's start scene. Loaded scenes are cached (LRU), keyed by catalogue name.
+    """
+
+    def __init__(self, scenes_dir: Path | None, start_scene: str, cache_size: int = SCENE_CACHE_SIZE) -> None:
+        self.scenes_dir = scenes_dir
+        self.start_scene = start_scene
+        self._cache = LRU(cache_size)
+
+    def names(self) -> list[str]:
+        """Catalogue names: the start scene, folders under scenes_dir, then the shipped scenes."""
+        extra = []
+        if self.scenes_dir is not None and self.scenes_dir.is_dir():
+            extra = sorted(p.parent.name for p in self.scenes_dir.glob("*/scene.json"))
+        names = extra + [n for n in shipped_scene_names() if n not in extra]
+        if self.start_scene not in names:
+            names.insert(0, self.start_scene)
+        return names
+
+    def roots(self) -> list[Path]:
+        """Where scenes are looked up by name: scenes_dir, then the shipped scenes."""
+        return [p for p in (self.scenes_dir, static_scenes_dir()) if p is not None]
+
+    def check(self, name: object) -> str:
+        """``name`` if the catalogue offers it; NotInCatalogue otherwise."""
+        if not isinstance(name, str) or name not in self.names():
+            raise NotInCatalogue("Scene: not a scene of this server's catalogue")
+        return name
+
+    def path(self, name: str) -> Path:
+        """The folder (or .npz) of a catalogue name."""
+        return resolve_scene(self.check(name), self.scenes_dir)
+
+    def load(self, name: str) -> Scene:
+        """Load (or fetch from the cache) a catalogue scene."""
+        name = self.check(name)
+        scene = self._cache.get(name)
+        if scene is None:
+            scene = load_any(name, self.scenes_dir)
+            self._cache.put(name, scene)
+        return scene  # type: ignore[return-value]
+
+    def identity(self, name: str) -> str:
+        """The content hash the label store records for a catalogue scene."""
+        path = self.path(name)
+        if path.is_dir():
+            return scene_content_hash(path)
+        return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def grasps_nbytes(grasps: object) -> int:
+    """Bytes of a GraspSet's arrays (what a cached plan holds)."""
+    arrays = [getattr(grasps, name, None) for name in (
+        "keys", "T_world_grasp", "width", "contacts_world", "contacts_px", "features", "quality", "scores", "prefilter",
+    )]
+    return max(1, sum(int(a.nbytes) for a in arrays if isinstance(a, np.ndarray)))
+
+
+class Services:
+    """The shared back end of every session (thread-safe)."""
+
+    def __init__(self, config: ServeConfig) -> None:
+        from core.planners.edge_pairs import PlannerConfig
+        from labeling.store import LabelStore
+
+        self.config = config
+        self.planner_defaults = config.planner
+        self.bounds = config.bounds
+        start = config.scene or default_scene_name()
+        self.catalog = SceneCatalog(config.scenes_dir, start)
+        self.default_scene = start
+        self.catalog.load(start)  # fail fast on a bad --scene, before the port is bound
+        self.planner_config = PlannerConfig()
+        self.gripper = self.planner_config.gripper
+        self.units = {info.name: info.unit for info in self.planner_config.registry()}
+        self._plans = LRU(max_bytes=config.plan_cache_bytes, weigh=grasps_nbytes)
+        self._plan_locks: dict[tuple[str, int, int], threading.Lock] = {}
+        self._contexts = LRU(SCENE_CACHE_SIZE)
+        self._models: dict[str, Path] = {}
+        self._loaded_models = LRU(MODEL_CACHE_SIZE)
+        self._lock = threading.Lock()
+        for path in config.models:
+            self.register_model(path)
+        self.default_ranker = next(iter(self._models), HEURISTIC)
+        self.store = LabelStore(config.db)
+        self._offer_trained_model()
+        self._registered: set[tuple[str, str]] = set()
+        self.train_lock = threading.Lock()
+        self._backend = None
+
+    # ------------------------------------------------------------------ models and ranking
+
+    def _offer_trained_model(self) -> None:
+        """Offer the model the Train button saved beside the store in an earlier run."""
+        from labeling.train import model_path_for
+
+        trained = model_path_for(self.config.db)
+        if trained.is_file():
+            try:
+                self.register_model(trained)
+            except ValueError as exc:  # a broken file must not stop the server
+                logger.warning("not offering %s: %s", trained, exc)
+
+    def ranker_names(self) -> list[str]:
+        """Heuristic, then each registered model by file name."""
+        with self._lock:
+            return [HEURISTIC, *self._models]
+
+    def register_model(self, path: Path) -> str:
+        """Offer a saved ranker model (a JSON file); returns its name."""
+        from core.ranking import load_model
+
+        path = Path(path)
+        load_model(path)  # validate now: a bad file is refused with a clear error
+        with self._lock:
+            self._models[path.name] = path
+        self._loaded_models.put(path.name, None)
+        return path.name
+
+    def rank(self, grasps: GraspSet, ranker: str) -> GraspSet:
+        """Score candidates with the heuristic or a registered model."""
+        from core.features.heuristic import heuristic_score
+        from core.ranking import check_model_features, load_model
+
+        if len(grasps) == 0:
+            return grasps
+        if ranker == HEURISTIC:
+            return grasps.with_scores(heuristic_score(grasps.features, grasps.feature_names))
+        with self._lock:
+            path = self._models.get(ranker)
+        if path is None:
+            raise ValueError(f"Ranker: unknown model {ranker!r}")
+        model = self._loaded_models.get(ranker)
+        if model is None:
+            model = load_model(path)
+            self._loaded_models.put(ranker, model)
+        check_model_features(model, grasps.feature_names)
+        return grasps.with_scores(model.decision_function(grasps.features))  # type: ignore[attr-defined]
+
+    # ------------------------------------------------------------------ planning
+
+    def plan(self, name: str, sample_size: int, seed: int, progress: Progress | None = None) -> GraspSet:
+        """The planner's run of a catalogue scene (cached by bytes, one run per settings at a time)."""
+        from core.planners.edge_pairs import plan
+
+        bounds = self.bounds
+        if not bounds.min_sample_size <= sample_size <= bounds.max_sample_size:
+            raise ValueError(
+                f"Sample size: expected {bounds.min_sample_size:,}..{bounds.max_sample_size:,}, got {sample_size:,}"
+            )
+        scene = self.catalog.load(name)
+        key = (name, int(sample_size), int(seed))
+        with self._lock:
+            lock = self._plan_locks.setdefault(key, threading.Lock())
+        with lock:
+            grasps = self._plans.get(key)
+            if grasps is None:
+                config = dataclasses.replace(
+                    self.planner_config,
+                    candidates=dataclasses.replace(self.planner_config.candidates, sample_size=int(sample_size)),
+                )
+                grasps = plan(scene, config, seed=int(seed), progress=progress)
+                self._plans.put(key, grasps)
+        with self._lock:
+            self._plan_locks.pop(key, None)
+        self.feature_context(name)  # warm now, so the first click's inspector is quick
+        if progress is not None:
+            progress(1.0, "done")
+        return grasps  # type: ignore[return-value]
+
+    @property
+    def plan_cache_bytes(self) -> int:
+        """Bytes the cached planner runs hold."""
+        return self._plans.nbytes
+
+    def feature_context(self, name: str):
+        """The scene's precomputed images, gradients and KD-tree (cached per scene)."""
+        from core.planners.edge_pairs import filtered_depth, prepare_context
+
+        context = self._contexts.get(name)
+        if context is None:
+            scene = self.catalog.load(name)
+            context = prepare_context(scene, filtered_depth(scene, self.planner_config), self.planner_config.features)
+            self._contexts.put(name, context)
+        return context
+
+    def explain(self, name: str, grasps: GraspSet, key: str) -> Explanation:
+        """Everything the inspector shows for one candidate of a catalogue scene."""
+        from core.planners.edge_pairs import explain
+
+        scene = self.catalog.load(name)
+        data = explain(scene, grasps, key, self.planner_config, context=self.feature_context(name))
+        return Explanation.from_core(data, table_z=scene.table_z, rgb=scene.rgb)
+
+    # ------------------------------------------------------------------ labels
+
+    def ensure_registered(self, name: str, grasps: GraspSet) -> None:
+        """Record the scene (with its content hash) and these candidates in the store, once.
+
+        Called before the first write of a scene's labels: opening a scene writes nothing.
+        """
+        if len(grasps) == 0:
+            return
+        marker = (name, f"{grasps.keys[0]}/{len(grasps)}")
+        with self._lock:
+            if marker in self._registered:
+                return
+        self.store.register_scene(name, self.catalog.identity(name))
+        self.store.add_candidates(name, grasps.planner, grasps)
+        with self._lock:
+            self._registered.add(marker)
+
+    def label_records(self, name: str | None) -> dict[str, tuple[int, str]]:
+        """Current labels of a scene: key -> (value, winning source)."""
+        if name is None or self.store.scene(name) is None:
+            return {}
+        return {key: (rec.value, rec.source) for key, rec in self.store.current_label_records(name).items()}
+
+    def label_sources(self, name: str | None, key: str) -> dict[str, tuple[int, str]]:
+        """A candidate's label per source: source -> (value, labeler)."""
+        if name is None or self.store.scene(name) is None:
+            return {}
+        return {s: (r.value, r.labeler) for s, r in self.store.label_sources(name, key).items()}
+
+    # ------------------------------------------------------------------ training
+
+    def train(self, progress: Callable[[float], None] | None = None) -> TrainReport:
+        """Train on every label in the store, save the model beside it and offer it."""
+        from labeling.train import model_path_for, train_from_store
+
+        result = train_from_store(
+            self.store, self.planner_config, self.catalog.roots(), model_path_for(self.config.db), progress=progress
+        )
+        name = self.register_model(result.model_path)
+        rows = tuple(
+            TrainRow(r.ranker, float(r.ndcg_mean), float(r.ndcg_std), float(r.top1_precision), float(r.fit_seconds))
+            for r in result.rows
+        )
+        return TrainReport(
+            rows=rows, cross_validated=bool(result.cross_validated), selected=str(result.selected), model_name=name,
+            n_scenes=int(result.n_scenes), n_candidates=int(result.n_candidates),
+        )
+
+    # ------------------------------------------------------------------ simulation
+
+    def _sim_backend(self):
+        from sim.backends import Backend
+
+        with self._lock:
+            if self._backend is None:
+                self._backend = Backend(workers=SIM_WORKERS)
+            return self._backend
+
+    def run_in_worker(self, fn: Callable[..., object], *args: object, timeout: float = SIM_TIMEOUT_S) -> object:
+        """``fn(*args)`` in a worker process of the sim pool; a run past ``timeout`` has its worker replaced."""
+        backend = self._sim_backend()
+        return backend.result(backend.submit(fn, *args), timeout=timeout)
+
+    def simulate(self, name: str, T_world_grasp: npt.NDArray[np.float64], width: float, mode: str):
+        """Run one grasp of a catalogue scene in a worker process; return its GraspOutcome."""
+        from sim.execute import simulate_grasp
+
+        scene = self.catalog.load(name)
+        path = self.catalog.path(name)
+        scene_dir = path if path.is_dir() else None
+        return self.run_in_worker(simulate_grasp, scene, T_world_grasp, width, mode, SIM_SEED, scene_dir, "auto", True)
+
+    def close(self) -> None:
+        if self._backend is not None:
+            self._backend.close()
+        self.store.close()

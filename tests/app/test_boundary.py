@@ -1,0 +1,260 @@
+"""The permission boundary against crafted websocket messages (a real in-process server, a
+bare viser client): every intent that writes or costs is refused for a read-only client,
+values outside what a widget offered are refused, and a fuzzer cannot break the server."""
+
+from __future__ import annotations
+
+import math
+import random
+import sqlite3
+import time
+from pathlib import Path
+
+import pytest
+
+from app.config import PlannerBounds, PlannerDefaults, ServeConfig
+from app.scene_view import ViewStyle
+from app.server import GraspLabApp
+from labeling.store import LabelStore
+from tests.app.browser import free_port
+from tests.app.raw_client import RawViserClient, run_async
+
+SCENE = "single_000"
+TOKEN = "s3cret"
+SAMPLE = 100
+OFF_DEFAULT_SAMPLE = 300
+FUZZ_SECONDS = 15.0  # per run, both clients at once
+FUZZ_RATE_HZ = 150.0  # messages a second from each fuzzing client
+GLYPHS = "/candidates/glyphs"
+# How a browser sends each intent that writes or costs (issue 12 §2): (kind, label, value).
+WRITE_ACTIONS = (
+    ("update", "Sample size", OFF_DEFAULT_SAMPLE), ("update", "Re-plan", True),
+    ("update", "2 Perfect", True), ("trigger", "Label 2 (perfect)", None),
+    ("update", "Clear", True), ("trigger", "Clear label", None),
+    ("update", "Undo", True), ("trigger", "Undo", None),
+    ("update", "Redo", True), ("trigger", "Redo", None),
+    ("update", "Mark prefiltered as bad", True),
+    ("update", "Train", True),
+    ("update", "Run in sim", True), ("trigger", "Run in sim", None),
+    ("update", "Present to others", True),
+)
+
+
+@pytest.fixture
+def app(tmp_path: Path):
+    config = ServeConfig(
+        scene=SCENE, port=free_port(), db=tmp_path / "labels.sqlite", style=ViewStyle(max_points=3000),
+        planner=PlannerDefaults(sample_size=SAMPLE), bounds=PlannerBounds(max_sample_size=400),
+        labeling_token=TOKEN,
+    )
+    app = GraspLabApp(config)
+    try:
+        yield app
+    finally:
+        app.close()
+
+
+async def wait_until(client: RawViserClient, predicate, timeout: float = 90.0) -> None:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if predicate():
+            return
+        await client.collect(0.2)
+    raise AssertionError("condition not reached in time")
+
+
+async def connect(app: GraspLabApp, url: str, stack) -> tuple[RawViserClient, object]:
+    """A raw client whose session has planned its first scene; returns (client, session)."""
+    before = set(app.sessions)
+    client = await stack.enter_async_context(RawViserClient(url))
+    await wait_until(client, lambda: set(app.sessions) - before)
+    session = app.sessions[(set(app.sessions) - before).pop()]
+    await wait_until(client, lambda: session.state.grasps is not None and "Your name" in client.components)
+    return client, session
+
+
+async def sign_in(client: RawViserClient, name: str) -> None:
+    await client.update("Your name", name)
+    await client.update("Start labeling", True)
+
+
+async def unlock(client: RawViserClient, session) -> None:
+    await client.update("Token", TOKEN)
+    await client.submit_form("Unlock")
+    await wait_until(client, lambda: session.state.unlocked)
+
+
+async def send_action(client: RawViserClient, kind: str, label: str, value: object) -> None:
+    if kind == "trigger":
+        await client.trigger(label)
+    else:
+        await client.update(label, value)
+
+
+def store_rows(db: Path) -> tuple[int, list[str]]:
+    with LabelStore(db, create=False) as store:
+        return store.count_events(), [s.name for s in store.scenes()]
+
+
+def test_every_write_intent_is_refused_read_only_and_allowed_unlocked(app: GraspLabApp) -> None:
+    url = f"http://127.0.0.1:{app.port}"
+    db = app.config.db
+    plan_key = (SCENE, OFF_DEFAULT_SAMPLE, 0)
+
+    async def run() -> None:
+        import contextlib
+
+        async with contextlib.AsyncExitStack() as stack:
+            eve, eve_session = await connect(app, url, stack)
+            await sign_in(eve, "eve")
+            await wait_until(eve, lambda: eve_session.state.labeler == "eve")
+            await eve.update("Next", True)
+            await wait_until(eve, lambda: eve_session.state.selected is not None)
+            for kind, label, value in WRITE_ACTIONS:
+                await send_action(eve, kind, label, value)
+            await wait_until(eve, lambda: sum("refused" in body for _, body in eve.notifications) >= 13)
+            await eve.collect(2.0)
+            assert store_rows(db) == (0, [])  # no label, no registration, no resume: nothing written
+            assert app.hub.presenter is None
+            assert app.services._plans.get(plan_key) is None  # no planner run off the defaults
+            assert app.services._backend is None  # no simulation started
+            assert not (db.parent / "labels.model.json").exists()
+
+            ada, ada_session = await connect(app, url, stack)  # the positive control
+            await unlock(ada, ada_session)
+            await sign_in(ada, "ada")
+            await wait_until(ada, lambda: ada_session.state.labeler == "ada")
+            await ada.update("Next", True)
+            await wait_until(ada, lambda: ada_session.state.selected is not None)
+            await ada.update("2 Perfect", True)
+            await wait_until(ada, lambda: store_rows(db)[0] == 1)
+            await ada.update("Present to others", True)
+            await wait_until(ada, lambda: app.hub.presenter == ada_session.client_id)
+            await ada.update("Sample size", OFF_DEFAULT_SAMPLE)
+            await ada.update("Re-plan", True)
+            await wait_until(ada, lambda: app.services._plans.get(plan_key) is not None)
+            with LabelStore(db, create=False) as store:
+                assert [(e.labeler, e.action, e.value) for e in store.events()] == [("ada", "label", 2)]
+
+    run_async(run)
+
+
+def test_values_outside_the_offer_are_refused_and_state_kept(app: GraspLabApp, tmp_path: Path) -> None:
+    url = f"http://127.0.0.1:{app.port}"
+    outside = tmp_path / "elsewhere"
+
+    async def run() -> None:
+        import contextlib
+
+        async with contextlib.AsyncExitStack() as stack:
+            client, session = await connect(app, url, stack)
+            state = session.state
+            n = len(client.notifications)
+            for label, value in (
+                ("Scene", str(outside)), ("Scene", "/etc"), ("Scene", "../single_001"), ("Sample size", 10**9),
+                ("Sample size", 1), ("Seed", -1), ("Colour by", "nonsense"), ("Show", "everything"),
+                ("Top N (0 = all)", 10**6), ("Order", "random"), ("Hole fill", "magic"), ("Speed", "100x"),
+            ):
+                await client.update(label, value)
+            await wait_until(client, lambda: len(client.notifications) >= n + 12)
+            await client.collect(1.0)
+            assert (state.scene_name, state.sample_size, state.seed, state.color_by) == (SCENE, SAMPLE, 0, "score")
+            assert (state.filters.labels, state.filters.top_n, state.order, state.speed) == ("all", 0, "filtered", "1x")
+            assert state.depth_view.fill == "far"
+            bodies = [body for _, body in client.notifications[n:]]
+            scene_errors = {b for b in bodies if b.startswith("Scene")}
+            assert len(scene_errors) == 1 and str(tmp_path) not in scene_errors.pop()  # one text, no path
+            assert any("1..400" in b or "10..400" in b for b in bodies)
+            # The widgets show the state again, not the refused values.
+            assert client.values[client.components["Colour by"]] == "score"
+            assert client.values[client.components["Sample size"]] == SAMPLE
+
+    run_async(run)
+
+
+# ---------------------------------------------------------------- fuzzing
+
+BOUNDARY_VALUES = (
+    None, True, False, 0, -1, 1, 2, 3, 255, 2**31, 2**63 - 1, -(2**63), 1e308, -1e308, math.nan, math.inf,
+    -math.inf, 0.5, -0.0, "", "0", "abc", "x" * 5000, "../../etc/passwd", "/etc", "/tmp", "single_001",
+    "<img src=x onerror=alert(1)>", "**bold**", [], [1], [0.2, 0.4], [0.4, 0.2], [math.nan, 1.0], [1, 2, 3],
+    ["a", "b"], {"a": 1}, b"\x00\xff",
+)
+
+
+def fuzz_value(rng: random.Random, offered: object) -> object:
+    if rng.random() < 0.2 and isinstance(offered, str | int | float | bool | list):
+        return offered  # sometimes the value the widget shows (so state changes happen too)
+    return rng.choice(BOUNDARY_VALUES)
+
+
+async def fuzz(client: RawViserClient, rng: random.Random, seconds: float, skip: set[str]) -> int:
+    """Send random and boundary values to every handle for ``seconds``; returns messages sent."""
+    sent = 0
+    deadline = time.monotonic() + seconds
+    while time.monotonic() < deadline:
+        roll = rng.random()
+        uuids = [u for u, label in client.labels.items() if label not in skip]
+        if roll < 0.70 and uuids:
+            uuid = rng.choice(uuids)
+            message = {"type": "GuiUpdateMessage", "uuid": uuid, "updates": {"value": fuzz_value(rng, client.values.get(uuid))}}
+        elif roll < 0.85 and client.commands:
+            message = {"type": "CommandTriggerMessage", "uuid": rng.choice(list(client.commands.values()))}
+        elif roll < 0.93:
+            index = rng.choice((None, -1, 0, 1, 5, 99, 10**9, 2**63 - 1))
+            message = {
+                "type": "SceneNodeClickMessage", "name": rng.choice((GLYPHS, "/scene/cloud", "/nope")),
+                "instance_index": index, "ray_origin": (0.0, 0.0, 1.0), "ray_direction": (0.0, 0.0, -1.0),
+                "screen_pos": (0.5, 0.5), "modifier": None,
+            }
+        elif roll < 0.97:
+            message = {"type": "GuiUpdateMessage", "uuid": f"no-such-{rng.randrange(10**6)}", "updates": {"value": 1}}
+        else:
+            uuid = rng.choice(uuids) if uuids else "x"
+            message = {"type": "GuiUpdateMessage", "uuid": uuid, "updates": {rng.choice(("label", "nope", "options")): 1}}
+        try:
+            await client.send(message)
+        except Exception:
+            return sent  # the server may close a connection that sent garbage: that is allowed
+        sent += 1
+        await client.collect(1.0 / FUZZ_RATE_HZ)
+    return sent
+
+
+def test_fuzzing_every_handle_leaves_the_server_up_and_the_store_sound(app: GraspLabApp) -> None:
+    url = f"http://127.0.0.1:{app.port}"
+    db = app.config.db
+    sent: list[int] = []
+
+    async def run() -> None:
+        import asyncio
+        import contextlib
+
+        async with contextlib.AsyncExitStack() as stack:
+            locked, locked_session = await connect(app, url, stack)
+            writer, writer_session = await connect(app, url, stack)
+            await unlock(writer, writer_session)
+            await sign_in(writer, "ada")
+            await wait_until(writer, lambda: writer_session.state.labeler == "ada")
+            await sign_in(locked, "eve")
+            writer_id = writer_session.session_id
+            # The writer keeps its token: its token box and sign-in are left alone.
+            writer_skip = {"Token", "Unlock", "Your name", "Start labeling", "Switch labeler"}
+            counts = await asyncio.gather(
+                fuzz(locked, random.Random(1), FUZZ_SECONDS, set()),
+                fuzz(writer, random.Random(2), FUZZ_SECONDS, writer_skip),
+            )
+            sent.extend(counts)
+            assert writer_session.state.unlocked and not locked_session.state.unlocked
+            # A normal client is still served: it gets its scene planned and can select.
+            normal, normal_session = await connect(app, url, stack)
+            await normal.update("Next", True)
+            await wait_until(normal, lambda: normal_session.state.selected is not None)
+            with LabelStore(db, create=False) as store:
+                sessions = {e.session for e in store.events()}
+            assert all(s.startswith(writer_id) for s in sessions), sessions  # no read-only write
+
+    run_async(run)
+    assert min(sent) > 100, sent
+    with sqlite3.connect(db) as conn:
+        assert conn.execute("PRAGMA integrity_check").fetchone()[0] == "ok"
