@@ -144,3 +144,21 @@ def save_captures(scene_dir: str | Path, depths: npt.ArrayLike, depth_scale: flo
         cv2.imwrite(str(path), np.clip(units, 0, np.iinfo(np.uint16).max).astype(np.uint16))
         paths.append(path)
     return paths
+
+
+def scene_with_captures(scene, scene_dir: str | Path | None, count: int, fusion: str = "median"):  # -> Scene
+    """``scene`` with its depth replaced by its first ``count`` captures fused by ``fusion``.
+
+    ``count == 1`` returns ``scene`` unchanged (its ``depth.png``).
+
+    Raises:
+        FieldError: the scene has no folder, or too few or mismatched captures (file and field named).
+    """
+    if count == 1:
+        return scene
+    if scene_dir is None or not Path(scene_dir).is_dir():
+        raise FieldError(f"scene {scene.name!r}", "--captures", "captures are read from a scene folder (depth_0.png ...)")
+    if fusion not in TEMPORAL_FUSIONS:
+        raise FieldError(f"scene {scene.name!r}", "--temporal", f"expected one of {TEMPORAL_FUSIONS}, got {fusion!r}")
+    stack = load_captures(scene_dir, count, scene.shape, scene.depth_scale)
+    return scene.with_depth(fuse_captures(stack, fusion))

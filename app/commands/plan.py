@@ -120,6 +120,9 @@ def plan(
     sample: str = "10000",
     gripper: Literal["pg70", "panda"] = "pg70",
     scenes_dir: Path | None = None,
+    adjust: Literal["none", "local", "global"] = "none",
+    captures: int = 1,
+    temporal: Literal["median", "mean", "mode"] = "median",
     planner: str = "edge_pairs",
 ) -> int:
     """Plan grasps on a scene (edge pairs of seed 001 by default) and print them, best first.
@@ -139,6 +142,9 @@ def plan(
         sample: pairs to sample after the prefilter, or 'all'.
         gripper: pg70 (the seed's, 10-72 mm) or panda (0-80 mm).
         scenes_dir: an extra folder of scenes to look names up in.
+        adjust: adjust the TOP best grasps on the scene's cloud (seed 004): local or global.
+        captures: fuse the scene folder's first CAPTURES depth captures (depth_0.png ...) first (seed 003).
+        temporal: how captures are fused per pixel: median, mean or mode.
         planner: a registered planner (edge_pairs, gpa, suction, three_finger, cluster, bbox, ...);
             the others print their own quality as the score and a line per object on stderr.
     """
@@ -152,9 +158,10 @@ def plan(
     if top < 0:
         raise GraspLabError(f"--top: expected >= 0, got {top}")
     if planner != "edge_pairs":
-        return _plan_registered(planner, load_any(scene, scenes_dir), top, format, save, seed)
+        loaded = _with_captures(load_any(scene, scenes_dir), scene, scenes_dir, captures, temporal)
+        return _plan_registered(planner, loaded, top, format, save, seed, adjust, gripper)
     model_path = resolve_model(model)
-    loaded = load_any(scene, scenes_dir)
+    loaded = _with_captures(load_any(scene, scenes_dir), scene, scenes_dir, captures, temporal)
     base = PlannerConfig(gripper=_gripper(gripper))
     config = replace(base, candidates=replace(base.candidates, sample_size=_sample_size(sample)))
     grasps = plan_grasps(loaded, config, seed=seed, progress=_stderr_progress())
@@ -163,6 +170,7 @@ def plan(
     if model_path is not None and len(grasps):
         grasps = grasps.with_scores(_model_scores(model_path, grasps))
     print(f"ranker: {model_path if model_path is not None else HEURISTIC_MODEL}", file=sys.stderr)
+    grasps = _adjusted(loaded, grasps, adjust, gripper, top, seed)
     if save is not None:
         path = grasps.save_npz(save)
         print(f"saved {len(grasps)} candidates to {path}", file=sys.stderr)
@@ -184,7 +192,10 @@ def plan(
     return 0
 
 
-def _plan_registered(planner: str, loaded: Any, top: int, format: str | None, save: Path | None, seed: int) -> int:
+def _plan_registered(
+    planner: str, loaded: Any, top: int, format: str | None, save: Path | None, seed: int,
+    adjust: str = "none", gripper: str = "panda",
+) -> int:
     """``plan --planner NAME`` for any registered planner but edge pairs (through ``get_planner``)."""
     from core.planners import get_planner
 
@@ -201,6 +212,7 @@ def _plan_registered(planner: str, loaded: Any, top: int, format: str | None, sa
         grasps = chosen.plan(loaded, seed=seed, progress=_stderr_progress())
     if len(grasps) == 0:
         print(f"scene {loaded.name!r}: no grasp candidates from {planner}", file=sys.stderr)
+    grasps = _adjusted(loaded, grasps, adjust, gripper, top, seed)
     if save is not None:
         print(f"saved {len(grasps)} candidates to {grasps.save_npz(save)}", file=sys.stderr)
     if format == "table":
@@ -257,3 +269,32 @@ def features(
         )
     print("\n".join(lines))
     return 0
+
+
+def _with_captures(loaded: Any, scene_arg: str, scenes_dir: Path | None, captures: int, temporal: str) -> Any:
+    """``--captures K --temporal F``: the scene with its folder's first K captures fused (seed 003 §4.3)."""
+    from core.captures import scene_with_captures
+    from core.scene_io import resolve_scene
+
+    if captures < 1:
+        raise GraspLabError(f"--captures: expected at least 1, got {captures}")
+    if captures == 1:
+        return loaded
+    try:
+        return scene_with_captures(loaded, resolve_scene(scene_arg, scenes_dir), captures, temporal)
+    except ValueError as exc:
+        raise GraspLabError(str(exc)) from None
+
+
+def _adjusted(loaded: Any, grasps: Any, adjust: str, gripper: str, top: int, seed: int) -> Any:
+    """``--adjust local|global``: the TOP best grasps adjusted on the scene's cloud (seed 004), through get_stage."""
+    from core.planners import get_stage
+
+    if adjust == "none" or len(grasps) == 0 or grasps.kind != "two_finger":
+        return grasps
+    stage = get_stage(f"adjust_{adjust}", gripper=_gripper(gripper), limit=top if top > 0 else None)
+    adjusted = stage.apply(loaded, grasps, seed=seed)
+    statuses = [result.status for result in stage.results.values()]
+    counts = ", ".join(f"{s} {statuses.count(s)}" for s in sorted(set(statuses)))
+    print(f"adjust_{adjust}: {len(statuses)} grasps ({counts})", file=sys.stderr)
+    return adjusted
