@@ -33,6 +33,7 @@ def generate(
     fov: float = _CAMERA.fov_y_deg,
     focal: float | None = None,
     table_z: float = 0.0,
+    captures: int = 0,
 ) -> int:
     """Generate scene folders (FORMATS.md) of objects settled on a table.
 
@@ -50,6 +51,7 @@ def generate(
         fov: Vertical field of view, degrees.
         focal: Focal length in pixels (overrides --fov).
         table_z: Table height, metres.
+        captures: Also write this many depth captures (depth_0.png ...), each with its own sensor noise (seed 003 §4.3).
     """
     from dataclasses import replace
 
@@ -60,6 +62,8 @@ def generate(
 
     if count < 1:
         raise ValueError(f"--count: expected at least 1, got {count}")
+    if captures < 0:
+        raise ValueError(f"--captures: expected >= 0, got {captures}")
     if start_index < 0:
         raise ValueError(f"--start-index: expected >= 0, got {start_index}")
     camera = CameraConfig(
@@ -77,6 +81,11 @@ def generate(
     for index in tqdm(range(start_index, start_index + count), desc=f"generate {kind}", file=sys.stderr):
         scene = generate_scene(config, seed=seed, index=index)
         written.append(save_scene(scene, out_dir / scene.name))
+        if captures > 0:
+            from core.captures import save_captures
+            from sim.captures import render_captures
+
+            save_captures(written[-1], render_captures(scene, captures, config.noise, seed=index), scene.depth_scale)
     for folder in written:
         print(folder)
     return 0

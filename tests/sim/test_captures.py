@@ -44,3 +44,23 @@ def test_bad_requests_are_refused(scene_pair):
         noisy_captures(noisy.depth, 100.0, 0)
     with pytest.raises(ValueError, match="objects"):
         render_clean_depth(Scene(name="bare", rgb=noisy.rgb, depth=noisy.depth, K=noisy.K, T_world_cam=noisy.T_world_cam))
+
+
+def test_generate_writes_captures_that_plan_reads(tmp_path):
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from core.captures import capture_files, load_captures
+    from core.scene_io import load_scene
+
+    command = [sys.executable, "-c", "from app.cli import entrypoint; entrypoint()", "generate", str(tmp_path),
+               "--kind", "single", "--captures", "3", "--seed", "2"]
+    result = subprocess.run(command, capture_output=True, text=True, timeout=300, cwd=Path(__file__).resolve().parents[2])
+    assert result.returncode == 0, result.stderr
+    folder = Path(result.stdout.split()[0])
+    assert [p.name for p in capture_files(folder)] == ["depth_0.png", "depth_1.png", "depth_2.png"]
+    scene = load_scene(folder)
+    stack = load_captures(folder, 3, scene.shape, scene.depth_scale)
+    assert not np.array_equal(stack[0], stack[1], equal_nan=True)
+    assert np.nanmedian(np.abs(stack[0] - scene.depth)) < 0.01  # the same scene, other noise
