@@ -1,18 +1,29 @@
 """Clutter-removal evaluation (VGN's protocol, Breyer et al. 2020, §V-A).
 
-Each round generates a scene of a given kind from ``(seed, round)``, then loops:
+Each round generates a scene of a given kind from ``(seed, round)`` (VGN: 5 objects
+per packed or pile round, ``EvalConfig.objects_per_round``), then loops:
 
-1. plan on the current RGB-D capture and rank the candidates;
-2. execute the top-1 grasp (prefilter-OK candidates first);
+1. plan on the current RGB-D capture and rank the candidates (a marked candidate,
+   prefilter code != OK, never ranks above an unmarked one);
+2. execute the top-1 grasp, optionally off its pose by seeded execution noise
+   (``pose_noise``: RMS metres and degrees, drawn per attempt);
 3. remove the object that was lifted (on ``success`` or ``wrong_object``), let the
    rest settle, and render the scene again.
 
 A round stops when the table is clear, after ``max_consecutive_failures`` (2)
 failures in a row, or after ``max_attempts``. Objects knocked off the table are
-removed too, but do not count as cleared.
+removed too, but do not count as removed by a grasp.
+
+The two figures VGN reports, per scene kind:
+
+- grasp success rate = successes / attempts (an attempt is an executed grasp);
+- declutter rate = objects removed by a grasp / objects placed, over all rounds.
+  A ``wrong_object`` grasp removes an object (VGN counts any lifted object) but is
+  not a success here.
 
 Rounds are independent and seeded, so the numbers are the same whichever backend
-(in-process, local process pool) runs them and in whatever order.
+(in-process, local process pool, Ray) runs them and in whatever order. Each failed
+attempt's scene goes to a failure gallery (:mod:`sim.gallery`).
 """
 
 from __future__ import annotations
@@ -21,7 +32,7 @@ import csv
 import json
 import os
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -34,9 +45,15 @@ from sim.backends import Backend
 RANKERS = ("heuristic", "random", "default")
 KINDS = ("single", "packed", "pile")
 CSV_FIELDS = (
-    "round", "attempt", "scene", "key", "success", "reason", "objects_left", "plan_s", "sim_s",
+    "round", "attempt", "scene", "key", "success", "reason", "sentence", "objects_left", "noise_mm", "noise_deg",
+    "plan_s", "sim_s",
 )
+NOT_ATTEMPTS = ("no_candidates", "no_attempt")  # rows that record why a round ran no grasp
+REMOVING = ("success", "wrong_object")  # reasons whose grasp took an object off the table
 FELL_OFF_MARGIN = 0.05  # m below the table top: the object left the table
+DEFAULT_PLANNER = "edge_pairs"
+VGN_OBJECTS_PER_ROUND = 5  # VGN's clutter-removal rounds place 5 objects (packed and pile)
+GALLERY_LIMIT = 50  # failures kept in the gallery per run
 DEFAULT_MODEL = Path(__file__).resolve().parents[1] / "models" / "default_ranker.json"
 
 
@@ -51,9 +68,17 @@ class EvalConfig:
         ranker: ``heuristic`` (the planner's score), ``random``, ``default`` (the
             shipped model) or a path to a saved model JSON.
         mode: ``arm`` or ``floating``.
+        planner: registry name of the planner (``core.planners.get_planner``); its
+            grasps must be two-finger.
+        objects_per_round: objects placed in a packed or pile round (VGN: 5); a
+            single round has one. Overrides the generator's ranges (3-6, 4-8), which
+            the shipped scenes keep.
+        pose_noise: (position RMS m, angle RMS degrees) of the execution noise on each
+            attempt's grasp pose, or None for none.
         max_attempts: grasp attempts per round at most.
         max_consecutive_failures: a round stops after this many failures in a row (VGN: 2).
         settle_steps: steps the remaining objects settle after a removal (1 s).
+        gallery_limit: failed attempts kept in the failure gallery (the first ones).
         workers: local worker processes (1 runs in this process).
         ray_address: run rounds on a Ray cluster (address, ``auto`` or ``local``) instead.
     """
@@ -63,9 +88,13 @@ class EvalConfig:
     seed: int = 0
     ranker: str = "heuristic"
     mode: str = "arm"
+    planner: str = DEFAULT_PLANNER
+    objects_per_round: int = VGN_OBJECTS_PER_ROUND
+    pose_noise: tuple[float, float] | None = None
     max_attempts: int = 16
     max_consecutive_failures: int = 2
     settle_steps: int = 240
+    gallery_limit: int = GALLERY_LIMIT
     workers: int = 1
     ray_address: str | None = None
 
@@ -74,20 +103,54 @@ class EvalConfig:
             raise ValueError(f"EvalConfig.kind: expected one of {KINDS}, got {self.kind!r}")
         if self.mode not in ("arm", "floating"):
             raise ValueError(f"EvalConfig.mode: expected 'arm' or 'floating', got {self.mode!r}")
-        for name in ("rounds", "max_attempts", "max_consecutive_failures", "workers"):
+        for name in ("rounds", "max_attempts", "max_consecutive_failures", "workers", "objects_per_round"):
             if getattr(self, name) < 1:
                 raise ValueError(f"EvalConfig.{name}: expected at least 1, got {getattr(self, name)}")
-        if self.settle_steps < 0:
-            raise ValueError(f"EvalConfig.settle_steps: expected >= 0, got {self.settle_steps}")
+        for name in ("settle_steps", "gallery_limit"):
+            if getattr(self, name) < 0:
+                raise ValueError(f"EvalConfig.{name}: expected >= 0, got {getattr(self, name)}")
         if self.ranker not in RANKERS and not Path(self.ranker).is_file():
             raise ValueError(
                 f"EvalConfig.ranker: expected one of {RANKERS} or a model file, got {self.ranker!r}"
             )
+        _check_planner(self.planner)
+        if self.pose_noise is not None:
+            from sim.perturb import check_pose_noise
+
+            try:
+                position, angle = self.pose_noise
+                noise = check_pose_noise(position, angle)
+            except (TypeError, ValueError) as exc:
+                raise ValueError(f"EvalConfig.pose_noise: expected (metres, degrees) RMS: {exc}") from None
+            object.__setattr__(self, "pose_noise", noise)
 
     @property
     def label(self) -> str:
         """Short name of the ranker for tables and charts."""
         return self.ranker if self.ranker in RANKERS else Path(self.ranker).stem
+
+    @property
+    def stem(self) -> str:
+        """The run's file name stem: ``<kind>_<ranker>_<mode>``, then planner and noise if set."""
+        parts = [self.kind, self.label, self.mode]
+        if self.planner != DEFAULT_PLANNER:
+            parts.append(self.planner)
+        if self.pose_noise is not None:
+            parts.append(f"noise{1000 * self.pose_noise[0]:g}mm{self.pose_noise[1]:g}deg")
+        return "_".join(parts)
+
+
+def _check_planner(name: str) -> None:
+    """ValueError unless ``name`` is a registered two-finger planner."""
+    from core.planners import planner_entries
+
+    entries = {entry.name: entry for entry in planner_entries()}
+    if name not in entries:
+        raise ValueError(f"EvalConfig.planner: unknown planner {name!r}; expected one of {sorted(entries)}")
+    if entries[name].kind != "two_finger":
+        raise ValueError(
+            f"EvalConfig.planner: {name!r} makes {entries[name].kind} grasps; the simulator runs two-finger grasps"
+        )
 
 
 def _model_path(ranker: str) -> Path | None:
@@ -100,25 +163,75 @@ def _model_path(ranker: str) -> Path | None:
     return Path(ranker)
 
 
-def rank_order(grasps: Any, ranker: str, rng: np.random.Generator) -> npt.NDArray[np.intp]:
-    """(N,) candidate indices, best first: prefilter-OK candidates before the others."""
+def rank_order(
+    grasps: Any, ranker: str, rng: np.random.Generator, model: Any | None = None
+) -> npt.NDArray[np.intp]:
+    """(N,) candidate indices, best first: prefilter-OK candidates before the others.
+
+    Args:
+        grasps: the GraspSet.
+        ranker: ``random`` (a seeded permutation), or any other ranker name: the
+            ``model``'s scores when given, else the planner's ``scores``.
+        rng: the round's random stream (``random`` only).
+        model: a fitted ranker (``decision_function`` over ``grasps.features``), or None.
+    """
     from core.grasps import Prefilter
 
     n = len(grasps)
     if ranker == "random":
         scores = rng.permutation(n).astype(np.float64)
+    elif model is None:
+        scores = np.asarray(grasps.scores, dtype=np.float64)
     else:
-        model_path = _model_path(ranker)
-        if model_path is None:
-            scores = np.asarray(grasps.scores, dtype=np.float64)
-        else:
-            from core.ranking import load_model
-
-            model = load_model(model_path, feature_names=grasps.feature_names)
-            scores = np.asarray(model.decision_function(grasps.features), dtype=np.float64)
+        scores = np.asarray(model.decision_function(grasps.features), dtype=np.float64)
     scores = np.where(np.isnan(scores), -np.inf, scores)
     ok = np.asarray(grasps.prefilter) == Prefilter.OK
     return np.lexsort((np.asarray(grasps.keys), -scores, ~ok)).astype(np.intp)
+
+
+def scene_config(config: EvalConfig) -> Any:
+    """The SceneGenConfig of the run's scenes: the generator's, with ``objects_per_round`` objects."""
+    from sim.scenegen import SceneGenConfig
+
+    count = (config.objects_per_round, config.objects_per_round)
+    return SceneGenConfig(kind=config.kind, packed_count=count, pile_count=count)
+
+
+def executed_pose(
+    config: EvalConfig, round_index: int, attempt: int, T_world_grasp: npt.ArrayLike
+) -> npt.NDArray[np.float64]:
+    """(4, 4) the pose attempt ``attempt`` of round ``round_index`` executes: the grasp,
+    moved by that attempt's seeded execution noise when ``config.pose_noise`` is set."""
+    T_world_grasp = np.asarray(T_world_grasp, dtype=np.float64)
+    if config.pose_noise is None:
+        return T_world_grasp.copy()
+    from sim.perturb import PerturbationConfig, attempt_seed, sample_perturbation
+
+    noise = PerturbationConfig.pose_only(*config.pose_noise)
+    rng = np.random.default_rng(attempt_seed(config.seed, round_index, attempt))
+    return sample_perturbation(rng, noise).apply(T_world_grasp)
+
+
+def _offset(T_a: npt.NDArray[np.float64], T_b: npt.NDArray[np.float64]) -> tuple[float, float]:
+    """(mm, degrees) between two poses."""
+    from sim.robot import pose_error
+
+    metres, radians = pose_error(T_a, T_b)
+    return 1000.0 * metres, float(np.degrees(radians))
+
+
+@dataclass
+class RoundResult:
+    """One round: its CSV-ready rows, and the scenes of its failed attempts.
+
+    Attributes:
+        rows: one dict per attempt (``CSV_FIELDS`` and ``objects_total``).
+        failed_scenes: attempt -> the Scene that attempt planned on (at most
+            ``gallery_limit`` of them).
+    """
+
+    rows: list[dict[str, Any]]
+    failed_scenes: dict[int, Any] = field(default_factory=dict)
 
 
 def _rerender(scene: Any, poses: dict[int, npt.NDArray[np.float64]], config: EvalConfig, rng: np.random.Generator) -> Any:
@@ -127,9 +240,9 @@ def _rerender(scene: Any, poses: dict[int, npt.NDArray[np.float64]], config: Eva
     from core.sensor_noise import apply_sensor_noise
     from sim.bullet import connect_direct
     from sim.objects import base_link_pose, load_object
-    from sim.scenegen import SceneGenConfig, add_table, render
+    from sim.scenegen import add_table, render
 
-    gen = SceneGenConfig(kind=config.kind)
+    gen = scene_config(config)
     kept = [obj for obj in scene.objects if obj.id in poses]
     client = connect_direct()
     try:
@@ -159,44 +272,64 @@ def _rerender(scene: Any, poses: dict[int, npt.NDArray[np.float64]], config: Eva
     )
 
 
-def run_round(config: EvalConfig, round_index: int) -> list[dict[str, Any]]:
-    """All attempts of one round, as CSV-ready rows."""
-    from core.planners.edge_pairs import plan
+def _load_ranker(config: EvalConfig, feature_names: tuple[str, ...]) -> Any | None:
+    """The fitted model of ``config.ranker``, or None (heuristic, random)."""
+    model_path = _model_path(config.ranker)
+    if model_path is None:
+        return None
+    from core.ranking import load_model
+
+    return load_model(model_path, feature_names=feature_names)
+
+
+def run_round(config: EvalConfig, round_index: int) -> RoundResult:
+    """All attempts of one round, as CSV-ready rows, with the scenes of its failed attempts."""
+    from core.planners import get_planner
     from sim.bullet import stdout_to_stderr
     from sim.execute import execute_grasp
-    from sim.scenegen import SceneGenConfig, generate_scene
+    from sim.scenegen import generate_scene
     from sim.world import build_world
 
+    planner = get_planner(config.planner)
     with stdout_to_stderr():
-        scene = generate_scene(SceneGenConfig(kind=config.kind), seed=config.seed, index=round_index)
+        scene = generate_scene(scene_config(config), seed=config.seed, index=round_index)
         n_objects = len(scene.objects)
         rng = np.random.default_rng([config.seed, round_index])
-        rows: list[dict[str, Any]] = []
+        result = RoundResult(rows=[])
+        rows = result.rows
+        model: Any | None = None
         failures = 0
         for attempt in range(config.max_attempts):
             if not scene.objects or failures >= config.max_consecutive_failures:
                 break
             started = time.perf_counter()
-            grasps = plan(scene, seed=config.seed)
-            order = rank_order(grasps, config.ranker, rng)
+            grasps = planner.plan(scene, seed=config.seed)
+            if model is None and len(grasps):
+                model = _load_ranker(config, grasps.feature_names)
+            order = rank_order(grasps, config.ranker, rng, model)
             plan_s = time.perf_counter() - started
             row = {"round": round_index, "attempt": attempt, "scene": scene.name, "objects_left": len(scene.objects)}
             if len(order) == 0:
-                rows.append({**row, "key": "", "success": False, "reason": "no_candidates", "plan_s": plan_s, "sim_s": 0.0})
+                rows.append({**row, "key": "", "success": False, "reason": "no_candidates",
+                             "sentence": "The planner found no candidates", "noise_mm": 0.0, "noise_deg": 0.0,
+                             "plan_s": plan_s, "sim_s": 0.0})
                 break
             best = int(order[0])
+            T_world_grasp = executed_pose(config, round_index, attempt, grasps.T_world_grasp[best])
+            noise_mm, noise_deg = _offset(grasps.T_world_grasp[best], T_world_grasp)
             started = time.perf_counter()
             with build_world(scene) as world:
-                outcome = execute_grasp(
-                    world, grasps.T_world_grasp[best], float(grasps.width[best]), mode=config.mode, seed=config.seed
-                )
+                outcome = execute_grasp(world, T_world_grasp, float(grasps.width[best]), mode=config.mode, seed=config.seed)
                 ids = [obj.id for obj in world.objects]
                 poses = dict(zip(ids, world.object_poses()))
             sim_s = time.perf_counter() - started
             rows.append(
                 {**row, "key": str(grasps.keys[best]), "success": outcome.success, "reason": outcome.reason,
+                 "sentence": outcome.sentence(), "noise_mm": round(noise_mm, 6), "noise_deg": round(noise_deg, 6),
                  "plan_s": plan_s, "sim_s": sim_s}
             )
+            if not outcome.success and len(result.failed_scenes) < config.gallery_limit:
+                result.failed_scenes[attempt] = scene
             failures = 0 if outcome.success else failures + 1
             if outcome.lifted_object is not None:
                 poses.pop(outcome.lifted_object, None)
@@ -206,57 +339,80 @@ def run_round(config: EvalConfig, round_index: int) -> list[dict[str, Any]]:
             r["objects_total"] = n_objects
         if not rows:
             rows.append({"round": round_index, "attempt": -1, "scene": scene.name, "key": "", "success": False,
-                         "reason": "no_attempt", "objects_left": len(scene.objects), "plan_s": 0.0, "sim_s": 0.0,
-                         "objects_total": n_objects})
-    return rows
+                         "reason": "no_attempt", "sentence": "The round ran no grasp", "objects_left": len(scene.objects),
+                         "noise_mm": 0.0, "noise_deg": 0.0, "plan_s": 0.0, "sim_s": 0.0, "objects_total": n_objects})
+    return result
 
 
 def summarize(rows: list[dict[str, Any]], config: EvalConfig) -> dict[str, Any]:
-    """Success rate, percent cleared and counts by reason over all rounds."""
-    attempts = [r for r in rows if r["reason"] not in ("no_candidates", "no_attempt")]
+    """VGN's two figures over all rounds, and the counts by reason.
+
+    ``success_rate`` = successes / attempts; ``declutter_rate`` = objects removed by a
+    grasp (``success`` or ``wrong_object``) / objects placed; both fractions in [0, 1].
+    """
+    attempts = [r for r in rows if r["reason"] not in NOT_ATTEMPTS]
     successes = sum(bool(r["success"]) for r in attempts)
-    totals = {r["round"]: r["objects_total"] for r in rows}
-    cleared = {rnd: sum(1 for r in attempts if r["round"] == rnd and r["success"]) for rnd in totals}
+    placed = sum({r["round"]: int(r["objects_total"]) for r in rows}.values())
+    removed = sum(1 for r in attempts if r["reason"] in REMOVING)
     reasons: dict[str, int] = {}
     for r in rows:
         reasons[r["reason"]] = reasons.get(r["reason"], 0) + 1
-    total_objects = sum(totals.values())
     return {
         "config": asdict(config) | {"ranker_label": config.label},
-        "rounds": len(totals),
+        "rounds": len({r["round"] for r in rows}),
         "attempts": len(attempts),
         "successes": successes,
         "success_rate": round(successes / len(attempts), 6) if attempts else 0.0,
-        "objects": total_objects,
-        "cleared": sum(cleared.values()),
-        "percent_cleared": round(100.0 * sum(cleared.values()) / total_objects, 4) if total_objects else 0.0,
+        "objects_placed": placed,
+        "objects_removed": removed,
+        "declutter_rate": round(removed / placed, 6) if placed else 0.0,
         "reasons": dict(sorted(reasons.items())),
     }
 
 
 def evaluate(config: EvalConfig, out: str | os.PathLike[str] | None = None) -> dict[str, Any]:
-    """Run every round (in a process pool when ``workers > 1``); write CSV, JSON and PNG to ``out``."""
+    """Run every round (in a process pool when ``workers > 1``); write CSV, JSON, PNG and the gallery to ``out``.
+
+    Returns:
+        The summary (see :func:`summarize`), with ``gallery``: failures seen, shown, limit.
+    """
+    from sim.gallery import Gallery
+
     _model_path(config.ranker)  # a missing default model fails before any work
+    gallery = None
+    if out is not None:
+        gallery = Gallery(Path(out) / "gallery", config.stem, config.gallery_limit, config.mode, config.seed,
+                          config.pose_noise)
+    rows: list[dict[str, Any]] = []
+    failures = 0
     with Backend(config.workers, config.ray_address) as backend:
         handles = [backend.submit(run_round, config, r) for r in range(config.rounds)]
-        per_round = [backend.result(handle) for handle in handles]
-    rows = [row for round_rows in per_round for row in round_rows]
+        for handle in handles:  # in round order; each round's scenes are written, then dropped
+            result = backend.result(handle)
+            rows.extend(result.rows)
+            failed = [r for r in result.rows if failed_attempt(r)]
+            failures += len(failed)
+            if gallery is not None:
+                gallery.add(failed, result.failed_scenes)
     summary = summarize(rows, config)
     summary["config"].pop("ray_address")  # the backend does not change the numbers
+    summary["gallery"] = {"failures": failures, "shown": min(failures, config.gallery_limit),
+                          "limit": config.gallery_limit}
     if out is not None:
-        write_outputs(Path(out), rows, summary)
+        assert gallery is not None
+        write_outputs(Path(out), config.stem, rows, summary)
+        gallery.write()
     return summary
 
 
-def _stem(summary: dict[str, Any]) -> str:
-    c = summary["config"]
-    return f"{c['kind']}_{c['ranker_label']}_{c['mode']}"
+def failed_attempt(row: dict[str, Any]) -> bool:
+    """True for an executed grasp that did not succeed."""
+    return row["reason"] not in NOT_ATTEMPTS and not row["success"]
 
 
-def write_outputs(out: Path, rows: list[dict[str, Any]], summary: dict[str, Any]) -> None:
+def write_outputs(out: Path, stem: str, rows: list[dict[str, Any]], summary: dict[str, Any]) -> None:
     """attempts_<stem>.csv, summary_<stem>.json, and chart.png over every summary in ``out``."""
     out.mkdir(parents=True, exist_ok=True)
-    stem = _stem(summary)
     with (out / f"attempts_{stem}.csv").open("w", newline="") as handle:
         writer = csv.DictWriter(handle, fieldnames=[*CSV_FIELDS, "objects_total"])
         writer.writeheader()
@@ -267,14 +423,21 @@ def write_outputs(out: Path, rows: list[dict[str, Any]], summary: dict[str, Any]
     draw_chart(summaries, out / "chart.png")
 
 
+def declutter_percent(summary: dict[str, Any]) -> float:
+    """The declutter rate of a summary in percent (also of summaries written before it had one)."""
+    if "declutter_rate" in summary:
+        return 100.0 * float(summary["declutter_rate"])
+    return float(summary["percent_cleared"])  # summaries written before declutter_rate
+
+
 def draw_chart(summaries: list[dict[str, Any]], path: Path) -> Path:
-    """A bar chart (PNG) of success rate and percent cleared per ranker and scene kind."""
+    """A bar chart (PNG) of success rate and declutter rate per run."""
     import cv2
 
     bar, gap, height, top, left = 28, 24, 300, 40, 50
     width = left + len(summaries) * (2 * bar + gap) + gap
     image = np.full((height + top + 90, max(width, 360), 3), 255, np.uint8)
-    cv2.putText(image, "success rate (blue) / percent cleared (orange)", (10, 22), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (0, 0, 0), 1)
+    cv2.putText(image, "success rate (blue) / declutter rate (orange)", (10, 22), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (0, 0, 0), 1)
     base = top + height
     cv2.line(image, (left - 5, base), (image.shape[1] - 5, base), (0, 0, 0), 1)
     for tick in (0, 25, 50, 75, 100):
@@ -282,11 +445,15 @@ def draw_chart(summaries: list[dict[str, Any]], path: Path) -> Path:
         cv2.putText(image, str(tick), (8, y + 4), cv2.FONT_HERSHEY_SIMPLEX, 0.4, (80, 80, 80), 1)
     for i, s in enumerate(summaries):
         x = left + gap + i * (2 * bar + gap)
-        for j, (value, colour) in enumerate(((100 * s["success_rate"], (200, 110, 30)), (s["percent_cleared"], (40, 140, 240)))):
+        for j, (value, colour) in enumerate(((100 * s["success_rate"], (200, 110, 30)), (declutter_percent(s), (40, 140, 240)))):
             y = base - int(height * value / 100)
             cv2.rectangle(image, (x + j * bar, y), (x + (j + 1) * bar - 4, base), colour, -1)
         label = f"{s['config']['kind']}/{s['config']['ranker_label']}"
         cv2.putText(image, label[:14], (x - 4, base + 18), cv2.FONT_HERSHEY_SIMPLEX, 0.35, (0, 0, 0), 1)
         cv2.putText(image, s["config"]["mode"], (x, base + 34), cv2.FONT_HERSHEY_SIMPLEX, 0.35, (90, 90, 90), 1)
+        if s["config"].get("pose_noise"):
+            metres, degrees = s["config"]["pose_noise"]
+            noise = f"{1000 * metres:g}mm/{degrees:g}deg"
+            cv2.putText(image, noise, (x - 4, base + 50), cv2.FONT_HERSHEY_SIMPLEX, 0.3, (90, 90, 90), 1)
     cv2.imwrite(str(path), image)
     return path

@@ -108,9 +108,9 @@ def object_name(object_id: int) -> str:
 
 
 def _distance_text(metres: float) -> str:
-    """``4 cm`` from 1 cm up, ``7 mm`` below (never negative)."""
-    metres = max(float(metres), 0.0)
-    return f"{100 * metres:.0f} cm" if metres >= 0.01 else f"{1000 * metres:.0f} mm"
+    """``4 cm`` from 1 cm up, ``7 mm`` below (never negative; rounded before the unit is chosen)."""
+    millimetres = round(1000.0 * max(float(metres), 0.0))
+    return f"{round(millimetres / 10)} cm" if millimetres >= 10 else f"{millimetres} mm"
 
 
 def _touched_text(names: tuple[str, ...]) -> str:

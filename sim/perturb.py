@@ -7,6 +7,10 @@ with a different friction. The figures are those of issue 8 (pose noise of about
 RMS length is ``position_rms``, the rotation a rotation vector with RMS angle
 ``angle_rms``, both in the grasp frame; friction is scaled uniformly in
 ``friction_range``.
+
+The evaluation's optional execution noise (``grasplab eval --pose-noise M,DEG``) is
+the same pose noise without the friction variation (:meth:`PerturbationConfig.pose_only`),
+drawn once per attempt from :func:`attempt_seed`.
 """
 
 from __future__ import annotations
@@ -19,6 +23,9 @@ import numpy.typing as npt
 from scipy.spatial.transform import Rotation
 
 from core.transforms import make_transform
+
+MAX_POSE_NOISE_M = 0.05  # m RMS; more is a unit mistake (mm typed as m) rather than noise
+MAX_POSE_NOISE_DEG = 45.0  # degrees RMS
 
 
 @dataclass(frozen=True)
@@ -43,6 +50,11 @@ class PerturbationConfig:
         low, high = self.friction_range
         if not 0 < low <= high:
             raise ValueError(f"PerturbationConfig.friction_range: expected 0 < low <= high, got {self.friction_range}")
+
+    @classmethod
+    def pose_only(cls, position_rms: float, angle_rms_deg: float) -> PerturbationConfig:
+        """Pose noise of ``position_rms`` m and ``angle_rms_deg`` degrees RMS, friction unchanged."""
+        return cls(position_rms=position_rms, angle_rms=float(np.deg2rad(angle_rms_deg)), friction_range=(1.0, 1.0))
 
 
 @dataclass(frozen=True)
@@ -75,6 +87,41 @@ def sample_perturbation(rng: np.random.Generator, config: PerturbationConfig | N
 def trial_seed(seed: int, scene: str, key: str, trial: int) -> list[int]:
     """Seed sequence of one trial: independent of the worker and the order trials run in."""
     return [int(seed), zlib.crc32(scene.encode()), zlib.crc32(key.encode()), int(trial)]
+
+
+EVAL_NOISE_STREAM = 0x5EED  # keeps the eval's noise stream apart from its other per-round draws
+
+
+def attempt_seed(seed: int, round_index: int, attempt: int) -> list[int]:
+    """Seed sequence of one evaluation attempt's execution noise (any backend, any order)."""
+    return [int(seed), int(round_index), int(attempt), EVAL_NOISE_STREAM]
+
+
+def parse_pose_noise(text: str) -> tuple[float, float]:
+    """``"M,DEG"`` -> (position RMS in m, angle RMS in degrees), e.g. ``"0.003,3"``.
+
+    Raises:
+        ValueError: not two comma-separated numbers, negative or not finite, or out of
+            range (M over ``MAX_POSE_NOISE_M`` is almost surely millimetres typed as metres).
+    """
+    expected = "expected M,DEG (RMS metres and degrees, e.g. 0.003,3)"
+    try:
+        position, angle = (float(part) for part in str(text).split(","))
+    except ValueError:  # not numbers, or not exactly two of them
+        raise ValueError(f"{expected}, got {text!r}") from None
+    if not (np.isfinite(position) and np.isfinite(angle)):
+        raise ValueError(f"{expected}, got {text!r}")
+    return check_pose_noise(position, angle)
+
+
+def check_pose_noise(position_rms: float, angle_rms_deg: float) -> tuple[float, float]:
+    """(m, deg) as floats; ValueError unless 0 <= m <= ``MAX_POSE_NOISE_M`` and 0 <= deg <= ``MAX_POSE_NOISE_DEG``."""
+    position, angle = float(position_rms), float(angle_rms_deg)
+    if not 0.0 <= position <= MAX_POSE_NOISE_M:
+        raise ValueError(f"M (RMS metres) must be 0-{MAX_POSE_NOISE_M:g}, got {position:g}")
+    if not 0.0 <= angle <= MAX_POSE_NOISE_DEG:
+        raise ValueError(f"DEG (RMS degrees) must be 0-{MAX_POSE_NOISE_DEG:g}, got {angle:g}")
+    return position, angle
 
 
 def trial_perturbation(

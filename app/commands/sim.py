@@ -173,15 +173,22 @@ def eval_(
     seed: int = 0,
     ranker: str = "heuristic",
     mode: Literal["arm", "floating"] = "arm",
+    planner: str = "edge_pairs",
+    objects: int = 5,
+    pose_noise: str | None = None,
     workers: int = 1,
     ray: str | None = None,
     max_attempts: int = 16,
+    gallery_limit: int = 50,
     out: Path = Path("eval_out"),
 ) -> int:
     """Clutter-removal evaluation (VGN protocol): generate, plan, grasp top-1, remove, repeat.
 
-    Writes attempts_<kind>_<ranker>_<mode>.csv, summary_<...>.json and chart.png to OUT
-    and prints the summary JSON.
+    Reports VGN's two figures: grasp success rate (successes / attempts) and declutter
+    rate (objects removed / objects placed). Writes attempts_<run>.csv, summary_<run>.json
+    and chart.png to OUT, the failure gallery to OUT/gallery/ (README.md, gallery.csv and
+    one scene .npz per failed attempt), and prints the summary JSON. <run> is
+    <kind>_<ranker>_<mode>, then the planner (if not edge_pairs) and the noise (if any).
 
     Args:
         kind: scene kind.
@@ -189,19 +196,46 @@ def eval_(
         seed: base seed; the same seed gives the same numbers on any backend.
         ranker: heuristic, random, default (the shipped model) or a model JSON path.
         mode: arm or floating.
+        planner: the planner, by registry name (two-finger planners only).
+        objects: objects per packed or pile round (VGN: 5; single rounds have one).
+        pose_noise: execution noise M,DEG, RMS metres and degrees on each executed grasp pose, seeded per attempt (0.003,3 = 3 mm, 3 deg).
         workers: local worker processes.
         ray: a Ray cluster address (or auto / local) to run rounds on instead of local workers.
         max_attempts: grasp attempts per round at most.
+        gallery_limit: the failure gallery keeps the first this many failed attempts.
         out: output folder.
     """
     from sim.bullet import stdout_to_stderr
     from sim.evaluate import EvalConfig, evaluate
+    from sim.perturb import parse_pose_noise
 
-    config = EvalConfig(
-        kind=kind, rounds=rounds, seed=seed, ranker=ranker, mode=mode, workers=workers,
-        max_attempts=max_attempts, ray_address=ray,
-    )
+    noise = None
+    if pose_noise is not None:
+        try:
+            noise = parse_pose_noise(pose_noise)
+        except ValueError as exc:
+            raise GraspLabError(f"eval: --pose-noise: {exc}") from None
+    try:
+        config = EvalConfig(
+            kind=kind, rounds=rounds, seed=seed, ranker=ranker, mode=mode, planner=planner,
+            objects_per_round=objects, pose_noise=noise, workers=workers, max_attempts=max_attempts,
+            gallery_limit=gallery_limit, ray_address=ray,
+        )
+    except ValueError as exc:
+        raise GraspLabError(f"eval: {_flag_message(str(exc))}") from None
     with stdout_to_stderr():
         summary = evaluate(config, out)
     print(json.dumps(summary, indent=2))
     return 0
+
+
+_FLAGS = {"objects_per_round": "objects", "ray_address": "ray"}
+
+
+def _flag_message(message: str) -> str:
+    """``EvalConfig.max_attempts: ...`` -> ``--max-attempts: ...`` (the flag the user typed)."""
+    match = re.match(r"EvalConfig\.(\w+): (.*)", message)
+    if match is None:
+        return message
+    name = _FLAGS.get(match.group(1), match.group(1))
+    return f"--{name.replace('_', '-')}: {match.group(2)}"

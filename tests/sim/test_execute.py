@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -31,7 +32,7 @@ def test_top_down_grasp_across_box_succeeds(box_world: World, mode: str) -> None
     assert outcome.success and outcome.lifted_object == 1 and outcome.target_object == 1
     assert outcome.rise >= ExecuteConfig().success_rise
     assert outcome.mode == mode and outcome.steps > 0
-    assert outcome.sentence() == f"Lifted obj_1 by {100 * outcome.rise:.0f} cm"
+    assert re.fullmatch(r"Lifted obj_1 by 1[45] cm", outcome.sentence())  # lifted 15 cm
 
 
 @pytest.mark.parametrize("mode", MODES)
@@ -62,7 +63,7 @@ def test_fingers_landing_on_the_box_top_collide_and_say_where(box_world: World) 
     assert outcome.touched == ("obj_1",)
     assert outcome.height is not None and 0.01 < outcome.height < BOX
     assert "obj_1" in outcome.detail and "panda_" in outcome.detail and "above the grasp pose" in outcome.detail
-    assert outcome.sentence() == f"Collided with obj_1 at {100 * outcome.height:.0f} cm above the grasp during the approach"
+    assert re.fullmatch(r"Collided with obj_1 at \d+ (cm|mm) above the grasp during the approach", outcome.sentence())
 
 
 AIR = top_down_grasp(0.15, 0.15, 0.1)  # nothing within reach of the fingers
@@ -144,7 +145,7 @@ def test_lifting_the_object_another_segment_names_is_wrong_object() -> None:
         outcome = execute_grasp(world, ACROSS_BOX, OPEN, mode="floating")
     assert outcome.reason == "wrong_object"
     assert outcome.lifted_object == 1 and outcome.target_object == 2 and not outcome.success
-    assert outcome.sentence() == f"Lifted obj_1 instead of obj_2 by {100 * outcome.rise:.0f} cm"
+    assert re.fullmatch(r"Lifted obj_1 instead of obj_2 by 1[45] cm", outcome.sentence())
 
 
 def _outcome(reason: str, **fields: object) -> GraspOutcome:
@@ -162,6 +163,8 @@ def _outcome(reason: str, **fields: object) -> GraspOutcome:
          "Collided with obj_3 at 4 cm above the grasp during the approach"),
         (_outcome("collision", phase="approach", touched=("obj_2", "obj_3", "table"), height=0.006),
          "Collided with obj_2, obj_3 and the table at 6 mm above the grasp during the approach"),
+        (_outcome("collision", phase="approach", touched=("obj_1",), height=0.00996),
+         "Collided with obj_1 at 1 cm above the grasp during the approach"),
         (_outcome("collision", phase="pregrasp", touched=("table",), height=0.1), "Collided with the table at the pregrasp"),
         (_outcome("empty", phase="close"), "Closed on nothing"),
         (_outcome("slipped", phase="lift", grasped_object=2, rise=0.031), "Slipped: obj_2 rose only 3 cm"),

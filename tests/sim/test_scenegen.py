@@ -305,3 +305,16 @@ def test_saved_files_follow_the_format(tmp_path: Path) -> None:
     assert seg.dtype == np.uint16
     valid = depth[depth > 0]
     assert 400 < valid.min() and valid.max() < 2000  # millimetres, camera ~0.7 m away
+
+
+@pytest.mark.parametrize("kind", ["packed", "pile"])
+def test_eval_rounds_place_vgn_five_objects_and_the_generator_keeps_its_ranges(kind: str) -> None:
+    """`grasplab eval` overrides the object count (VGN: 5 per packed or pile round); the
+    generator's own ranges, which `grasplab generate` and the shipped scenes use, stay."""
+    from sim.evaluate import EvalConfig, scene_config
+
+    config = scene_config(EvalConfig(kind=kind))
+    for index in (0, 1):
+        assert len(generate_scene(replace(config, noise=None), seed=0, index=index).objects) == 5
+    assert (SceneGenConfig().packed_count, SceneGenConfig().pile_count) == ((3, 6), (4, 8))
+    assert len(generate_scene(scene_config(EvalConfig(kind="single", objects_per_round=5)), seed=0).objects) == 1
