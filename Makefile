@@ -7,7 +7,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 DEB_PACKAGES := libusb-1.0-0 chromium
 
-.PHONY: setup deb demo test bench lint model clean
+.PHONY: setup deb demo test bench lint model eval clean
 
 setup: deb $(STAMP)
 
@@ -32,10 +32,16 @@ bench: setup
 lint: setup
 	$(BIN)/ruff check .
 
-# The shipped default ranker, from scratch: 60 generated scenes, sim labels, NDCGRankSVM
-# (sim/default_model.py). Writes models/default_ranker.json and models/default_ranker.md.
+# The shipped default ranker, from scratch: 60 generated training scenes, sim labels, three
+# rounds of the model's own hard examples (sim/default_model.py). Writes
+# models/default_ranker.json and its card models/default_ranker.md.
 model: setup
 	$(BIN)/python scripts/make_default_model.py --workers 2
+
+# The held-out eval that decides the default (arm mode, 100 rounds per kind, the heuristic
+# and the model side by side): docs/eval/ and the manifest models/default.json.
+eval: setup
+	$(BIN)/python scripts/eval_default.py --workers 2
 
 clean:
 	rm -rf $(VENV) build *.egg-info

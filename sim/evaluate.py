@@ -39,7 +39,6 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from core.errors import GraspLabError
 from sim.backends import Backend
 
 RANKERS = ("heuristic", "random", "default")
@@ -54,7 +53,6 @@ FELL_OFF_MARGIN = 0.05  # m below the table top: the object left the table
 DEFAULT_PLANNER = "edge_pairs"
 VGN_OBJECTS_PER_ROUND = 5  # VGN's clutter-removal rounds place 5 objects (packed and pile)
 GALLERY_LIMIT = 50  # failures kept in the gallery per run
-DEFAULT_MODEL = Path(__file__).resolve().parents[1] / "models" / "default_ranker.json"
 
 
 @dataclass(frozen=True)
@@ -154,10 +152,12 @@ def _check_planner(name: str) -> None:
 
 
 def _model_path(ranker: str) -> Path | None:
+    """The model file of a ranker name; ``default`` is what ``models/default.json`` ships
+    (None when that is the heuristic)."""
+    from core.ranking.default import default_ranker
+
     if ranker == "default":
-        if not DEFAULT_MODEL.is_file():
-            raise GraspLabError(f"ranker 'default': no shipped model at {DEFAULT_MODEL} (run `make model`)")
-        return DEFAULT_MODEL
+        return default_ranker().model_path
     if ranker in RANKERS:
         return None
     return Path(ranker)

@@ -10,7 +10,7 @@ from typing import Any, Literal
 from core.errors import GraspLabError
 
 GRIPPERS = ("pg70", "panda")
-DEFAULT_MODEL_NAME = "default"  # --model: the shipped ranker (sim.evaluate.DEFAULT_MODEL) if present
+DEFAULT_MODEL_NAME = "default"  # --model: what models/default.json ships (core.ranking.default)
 HEURISTIC_MODEL = "heuristic"  # --model: the planner's own heuristic score
 
 
@@ -43,22 +43,36 @@ def _stderr_progress() -> Any:
     return report
 
 
-def resolve_model(model: str) -> Path | None:
+def resolve_model(model: str, manifest: Path | None = None) -> Path | None:
     """The model file ``--model`` names, or None for the planner's heuristic score.
 
-    ``default`` is the shipped model (models/default_ranker.json) when it exists, else
-    the heuristic; ``heuristic`` is always the heuristic; anything else is a model file.
+    ``default`` is what the default-ranker manifest ships (:func:`core.ranking.default.default_ranker`:
+    the trained model only if it beat the heuristic on the held-out eval, else the
+    heuristic); ``heuristic`` is always the heuristic; anything else is a model file.
+
+    Args:
+        model: ``default``, ``heuristic`` or a model JSON path.
+        manifest: the manifest to consult for ``default`` (None: ``models/default.json``).
     """
-    from sim.evaluate import DEFAULT_MODEL
+    from core.ranking.default import DEFAULT_MANIFEST, default_ranker
 
     if model == HEURISTIC_MODEL:
         return None
     if model == DEFAULT_MODEL_NAME:
-        return DEFAULT_MODEL if DEFAULT_MODEL.is_file() else None
+        return default_ranker(manifest or DEFAULT_MANIFEST).model_path
     path = Path(model)
     if not path.is_file():
         raise GraspLabError(f"--model: {model}: no such model file (or 'default' / 'heuristic')")
     return path
+
+
+def _default_note(model: str) -> str:
+    """`` (the default: why)`` when ``--model default`` chose, else ""."""
+    if model != DEFAULT_MODEL_NAME:
+        return ""
+    from core.ranking.default import default_ranker
+
+    return f" (the default: {default_ranker().reason})"
 
 
 def _model_scores(model_path: Path, grasps: Any) -> Any:
@@ -137,7 +151,8 @@ def plan(
         format: json (FORMATS.md plan output) or table; with --explain, text unless json.
         save: also write all candidates to this .npz (GraspSet.save_npz).
         seed: seed of the random pair sample.
-        model: "default" (models/default_ranker.json if present), "heuristic", or a model JSON.
+        model: "default" (what models/default.json ships: the trained model only if it beat
+            the heuristic on the held-out eval), "heuristic", or a model JSON.
         explain: print the inspector's content for the candidate with this key instead.
         sample: pairs to sample after the prefilter, or 'all'.
         gripper: pg70 (the seed's, 10-72 mm) or panda (0-80 mm).
@@ -169,7 +184,7 @@ def plan(
         print(f"scene {loaded.name!r}: no grasp candidates (see the warning above)", file=sys.stderr)
     if model_path is not None and len(grasps):
         grasps = grasps.with_scores(_model_scores(model_path, grasps))
-    print(f"ranker: {model_path if model_path is not None else HEURISTIC_MODEL}", file=sys.stderr)
+    print(f"ranker: {model_path if model_path is not None else HEURISTIC_MODEL}{_default_note(model)}", file=sys.stderr)
     grasps = _adjusted(loaded, grasps, adjust, gripper, top, seed)
     if save is not None:
         path = grasps.save_npz(save)

@@ -6,17 +6,19 @@ import logging
 from pathlib import Path
 
 
-def served_models(model: tuple[Path, ...], default_model: bool = True) -> tuple[Path, ...]:
-    """The models to offer: ``model`` if given, else the shipped default model when it exists.
+def served_models(model: tuple[Path, ...], default_model: bool = True, manifest: Path | None = None) -> tuple[Path, ...]:
+    """The models to offer: ``model`` if given, else the shipped default model if the
+    manifest ships one (:func:`core.ranking.default.default_ranker`), else none (the heuristic).
 
     The file is only checked for existence here; the server validates it on start and
     loads it again on first use.
     """
-    from sim.evaluate import DEFAULT_MODEL
+    from core.ranking.default import DEFAULT_MANIFEST, default_ranker
 
-    if model or not default_model or not DEFAULT_MODEL.is_file():
+    if model or not default_model:
         return tuple(model)
-    return (DEFAULT_MODEL,)
+    shipped = default_ranker(manifest or DEFAULT_MANIFEST).model_path
+    return () if shipped is None else (shipped,)
 
 
 def serve(
@@ -47,7 +49,8 @@ def serve(
         sample: how many candidate pairs the planner samples per scene (seed 001: 10,000).
         seed: the planner's sampling seed.
         model: saved ranker models (JSON) to offer; the first is used by default.
-        default_model: without --model, rank with models/default_ranker.json if present.
+        default_model: without --model, rank with the shipped default model when
+            models/default.json ships one (else the heuristic).
         db: the label store (SQLite), created on first use.
         labeling_token: clients must enter this token to label, train or simulate; others
             view read-only. Defaults to the GRASPLAB_TOKEN environment variable.
