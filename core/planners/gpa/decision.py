@@ -27,7 +27,7 @@ from core.planners.gpa.order import OrderTerms, picking_order
 from core.planners.gpa.segments import ObjectSegment, SceneSegments, scene_segments
 from core.planners.gpa.shape import roundness, sphericity
 from core.planners.gpa.suction import suction_candidates
-from core.planners.gpa.surfaces import Surface, find_surfaces, irregularity
+from core.planners.gpa.surfaces import Surface, find_surfaces_many, irregularity
 from core.planners.gpa.three_finger import three_finger_candidates
 from core.planners.gpa.two_finger import bbox_candidates, cluster_candidates
 from core.scene import Scene
@@ -121,6 +121,9 @@ def _contexts(scene: Scene, config: GPAConfig, seed: int) -> tuple[SceneSegments
     order = picking_order(segments, scene.table_z, config.order)
     rank = {terms.id: i for i, terms in enumerate(order)}
     terms_by_id = {terms.id: terms for terms in order}
+    usable = [obj for obj in segments.objects if not obj.reason]
+    found = find_surfaces_many([(obj.points, obj.normals) for obj in usable], config.surfaces, seed)
+    surfaces_of = {obj.id: s for obj, s in zip(usable, found, strict=True)}
     contexts = []
     for obj in segments.objects:
         report = ObjectReport(obj.id, len(obj.points))
@@ -128,7 +131,7 @@ def _contexts(scene: Scene, config: GPAConfig, seed: int) -> tuple[SceneSegments
             report.why = obj.reason
             contexts.append(_ObjectContext(obj, [], report))
             continue
-        surfaces = find_surfaces(obj.points, obj.normals, config.surfaces, seed)
+        surfaces = surfaces_of[obj.id]
         report.pick_rank, report.order = rank[obj.id], terms_by_id[obj.id]
         report.sphericity = sphericity(obj.normals, config.shape.normal_bins)
         report.roundness = roundness(obj.points)

@@ -7,6 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
+from core.planners.gpa.clustering import dbscan_groups
 from core.planners.gpa.config import OrderConfig
 from core.planners.gpa.segments import SceneSegments
 
@@ -33,14 +34,12 @@ class OrderTerms:
     g: float
 
 
-def _continuity(points: npt.NDArray[np.float64], config: OrderConfig) -> float:
-    from sklearn.cluster import DBSCAN
-
-    labels = DBSCAN(eps=config.continuity_eps, min_samples=config.continuity_min_samples).fit_predict(points)
+def _continuity(labels: npt.NDArray[np.int64]) -> float:
+    """Share of the points in the largest DBSCAN cluster (0 when all are noise)."""
     clustered = labels[labels >= 0]
     if clustered.size == 0:
         return 0.0
-    return float(np.bincount(clustered).max() / len(points))
+    return float(np.bincount(clustered).max() / len(labels))
 
 
 def _surroundings(points: npt.NDArray[np.float64], scene_points: npt.NDArray[np.float64]) -> float:
@@ -61,10 +60,11 @@ def picking_order(segments: SceneSegments, table_z: float, config: OrderConfig |
         heights.append(float(z[: max(1, int(np.ceil(config.height_share * len(z))))].mean()))
     max_height = max(max(heights), 1e-9)
     max_pixels = max(obj.n_pixels for obj in usable)
+    labels = dbscan_groups([obj.points for obj in usable], config.continuity_eps, config.continuity_min_samples)
     terms = []
-    for obj, height in zip(usable, heights):
+    for obj, height, object_labels in zip(usable, heights, labels, strict=True):
         h = max(height, 0.0) / max_height
-        c = _continuity(obj.points, config)
+        c = _continuity(object_labels)
         e = _surroundings(obj.points, segments.scene_points)
         v = obj.n_pixels / max_pixels
         terms.append(OrderTerms(obj.id, h, c, e, v, (h + 1.0) * c * e * v))

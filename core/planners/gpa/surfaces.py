@@ -8,11 +8,13 @@ separates. open3d's RANSAC then fits each surface's plane.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
 
+from core.planners.gpa.clustering import dbscan_groups
 from core.planners.gpa.config import SurfaceConfig
 
 
@@ -38,12 +40,6 @@ class Surface:
         return float(self.inliers.mean()) if self.inliers.size else 0.0
 
 
-def _dbscan(features: npt.NDArray[np.float64], config: SurfaceConfig) -> npt.NDArray[np.int64]:
-    from sklearn.cluster import DBSCAN
-
-    return DBSCAN(eps=config.eps, min_samples=config.min_samples).fit_predict(features)
-
-
 def _fit_plane(
     points: npt.NDArray[np.float64], normals: npt.NDArray[np.float64], config: SurfaceConfig, seed: int
 ) -> tuple[npt.NDArray[np.float64], float, npt.NDArray[np.bool_]]:
@@ -51,8 +47,11 @@ def _fit_plane(
 
     o3d.utility.random.seed(seed)
     cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points))
+    # probability 1 runs every iteration: open3d's early stop depends on its threads' timing, so
+    # with the default the same seed gave different planes from run to run (open3d 0.20).
     model, inliers = cloud.segment_plane(
-        distance_threshold=config.ransac_distance, ransac_n=3, num_iterations=config.ransac_iterations
+        distance_threshold=config.ransac_distance, ransac_n=3, num_iterations=config.ransac_iterations,
+        probability=1.0,
     )
     normal = np.asarray(model[:3], dtype=np.float64)
     length = float(np.linalg.norm(normal))
@@ -71,23 +70,35 @@ def find_surfaces(
     seed: int = 0,
 ) -> list[Surface]:
     """The surfaces of one object's (N, 3) points with (N, 3) normals, largest first."""
+    return find_surfaces_many([(points, normals)], config, seed)[0]
+
+
+def find_surfaces_many(
+    objects: Sequence[tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]],
+    config: SurfaceConfig | None = None,
+    seed: int = 0,
+) -> list[list[Surface]]:
+    """``find_surfaces`` of several objects' (points, normals), with one DBSCAN call per pass."""
     config = config or SurfaceConfig()
-    if len(points) < config.min_points:
-        return []
-    labels = _dbscan(np.hstack([points, config.normal_scale * normals]), config)
-    surfaces = []
-    for label in np.unique(labels[labels >= 0]):
-        group = np.flatnonzero(labels == label)
-        if len(group) < config.min_points:
-            continue
-        sub = _dbscan(points[group], config)
+    first = dbscan_groups([np.hstack([p, config.normal_scale * n]) for p, n in objects], config.eps,
+                          config.min_samples)
+    groups: list[tuple[int, npt.NDArray[np.intp]]] = []  # (object, point indices) of each orientation cluster
+    for k, labels in enumerate(first):
+        for label in np.unique(labels[labels >= 0]):
+            group = np.flatnonzero(labels == label)
+            if len(group) >= config.min_points:
+                groups.append((k, group))
+    second = dbscan_groups([objects[k][0][group] for k, group in groups], config.eps, config.min_samples)
+    surfaces: list[list[Surface]] = [[] for _ in objects]
+    for (k, group), sub in zip(groups, second, strict=True):
+        points, normals = objects[k]
         for part in np.unique(sub[sub >= 0]):
             index = group[sub == part]
             if len(index) < config.min_points:
                 continue
             normal, offset, inliers = _fit_plane(points[index], normals[index], config, seed)
-            surfaces.append(Surface(index.astype(np.intp), normal, offset, inliers))
-    return sorted(surfaces, key=lambda s: (-len(s.index), int(s.index[0])))
+            surfaces[k].append(Surface(index.astype(np.intp), normal, offset, inliers))
+    return [sorted(s, key=lambda f: (-len(f.index), int(f.index[0]))) for s in surfaces]
 
 
 def irregularity(surfaces: list[Surface], n_points: int, large_share: float, min_inliers: float = 0.8) -> float:

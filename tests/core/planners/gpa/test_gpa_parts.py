@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from core.planners.gpa.clustering import dbscan_groups
 from core.planners.gpa.config import OrderConfig
 from core.planners.gpa.masks import disc, disc_coverage, grid_mask
 from core.planners.gpa.order import picking_order
@@ -29,6 +30,50 @@ def test_sphericity_of_one_normal_and_of_a_sphere() -> None:
     sphere = rng.normal(size=(20000, 3))
     sphere /= np.linalg.norm(sphere, axis=1, keepdims=True)
     assert sphericity(sphere, 200) > 0.95  # each component is uniform on [-1, 1] (Archimedes)
+
+
+def test_rho_and_phi_of_a_cube_by_hand() -> None:
+    # the three visible faces of a unit cube, 300 points each, exact normals
+    rng = np.random.default_rng(3)
+    u, v = rng.uniform(0, 1, (2, 300))
+    top = np.column_stack([u, v, np.ones(300)])
+    front = np.column_stack([u, np.zeros(300), v])
+    side = np.column_stack([np.ones(300), u, v])
+    normals = np.repeat([[0.0, 0.0, 1.0], [0.0, -1.0, 0.0], [1.0, 0.0, 0.0]], 300, axis=0)  # top, front, side
+    # each axis holds two values (0 on two faces, +-1 on one): 2 of 200 intervals occupied
+    np.testing.assert_allclose(sphericity(normals, 200), 2 / 200)
+    corners = np.array([[0, 0], [1, 0], [1, 1], [0, 1]], dtype=float)
+    points = np.vstack([top, front, side, np.column_stack([corners, np.ones(4)])])
+    np.testing.assert_allclose(roundness(points), 4 * np.pi * 1.0 / 4.0**2)  # pi / 4
+
+
+def test_rho_and_phi_of_a_hemisphere_by_hand() -> None:
+    # a camera sees the upper half of a ball: x and y are uniform on [-1, 1] (Archimedes),
+    # z uniform on [0, 1]: 200 + 200 + 100 of 3 x 200 intervals occupied
+    rng = np.random.default_rng(4)
+    normals = rng.normal(size=(60000, 3))
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    normals[:, 2] = np.abs(normals[:, 2])
+    np.testing.assert_allclose(sphericity(normals, 200), (1 + 1 + 0.5) / 3)
+    assert abs(roundness(0.03 * normals) - 1.0) < 0.01  # its shadow is a disc
+
+
+def test_batched_dbscan_gives_each_cloud_its_own_labels() -> None:
+    from sklearn.cluster import DBSCAN
+
+    rng = np.random.default_rng(5)
+    clouds = [rng.normal(0, s, size=(n, 3)) for s, n in ((0.01, 300), (0.03, 200), (0.005, 0), (0.02, 150))]
+    clouds[1][:100] += 0.2  # two clusters in one cloud
+    batched = dbscan_groups(clouds, 0.01, 5)
+    for cloud, labels in zip(clouds, batched, strict=True):
+        assert len(labels) == len(cloud)
+        if not len(cloud):
+            continue
+        alone = DBSCAN(eps=0.01, min_samples=5).fit_predict(cloud)
+        np.testing.assert_array_equal(labels < 0, alone < 0)
+        # the same partition, up to numbering
+        pairs = set(zip(labels[labels >= 0].tolist(), alone[alone >= 0].tolist(), strict=True))
+        assert len(pairs) == len(set(alone[alone >= 0].tolist())) == len({a for a, _ in pairs})
 
 
 def _segment(object_id: int, points: np.ndarray) -> ObjectSegment:
