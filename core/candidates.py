@@ -2,9 +2,11 @@
 
 Contacts are edge points of the filtered depth map (optionally also of the
 intensity image). Every unordered pair of edge points is a candidate. A cheap
-vectorised prefilter removes pairs wider than 100 mm or centred outside the
-workspace, a seeded random sample keeps 10,000 of the rest, and the features then
-mark the too narrow, too low and colliding ones (kept for labeling and ranking).
+vectorised prefilter removes pairs wider than 100 mm, centred outside the
+workspace or with a contact less than 15 mm above the table; a seeded random
+sample keeps 10,000 of the rest, and the features then mark the too narrow and
+colliding ones, and the hand fit those whose approach meets the cloud (kept for
+labeling and ranking).
 
 A pair's key is a pure function of its canonically ordered contact pixels:
 ``edge:u1,v1:u2,v2`` with (u1, v1) < (u2, v2) lexicographically (u = column, v = row).
@@ -67,8 +69,8 @@ class CandidateConfig:
         border_margin: edge points closer than this to the image border are dropped, px.
         narrow_width: pairs narrower than this are marked TOO_NARROW, m.
         max_pair_width: pairs wider than this are removed, m.
-        min_contact_height: a contact lower than this above the table marks the pair
-            TOO_LOW, m.
+        min_contact_height: a pair with a contact lower than this above the table is
+            removed (TOO_LOW), m.
         collision_points: a sphere feature above this marks the pair COLLIDING.
         workspace_radius: pairs centred farther than this from the robot base are
             removed, m; None = no limit.
@@ -285,16 +287,21 @@ def removal_codes(
     centres: npt.NDArray[np.float64],
     robot_origin: npt.NDArray[np.float64],
     config: CandidateConfig,
+    heights: npt.NDArray[np.float64] | None = None,
 ) -> npt.NDArray[np.int8]:
-    """(N,) int8 codes of the removal rules: OUTSIDE_WORKSPACE, then TOO_WIDE, else OK.
+    """(N,) int8 codes of the removal rules: OUTSIDE_WORKSPACE, then TOO_WIDE, then TOO_LOW, else OK.
 
     Args:
         width: (N,) 3D contact distance, m (NaN counts as too wide).
         centres: (N, 3) grasp centres, m.
         robot_origin: (3,) robot base position, m.
         config: thresholds.
+        heights: (N, 2) contact heights above the table, m; None skips the TOO_LOW rule
+            (seed 001 §3.3.2: too low pairs are removed before the sample, issue 11).
     """
     codes = np.full(width.shape[0], Prefilter.OK, dtype=np.int8)
+    if heights is not None:
+        codes[(heights < config.min_contact_height).any(axis=1)] = Prefilter.TOO_LOW
     codes[~(width <= config.max_pair_width)] = Prefilter.TOO_WIDE
     if config.workspace_radius is not None:
         reach = np.linalg.norm(centres - robot_origin, axis=1)
@@ -309,11 +316,13 @@ def prefilter_codes(
     centres: npt.NDArray[np.float64],
     robot_origin: npt.NDArray[np.float64],
     config: CandidateConfig,
+    approach_collision: npt.NDArray[np.bool_] | None = None,
 ) -> npt.NDArray[np.int8]:
-    """(N,) int8 :class:`Prefilter` codes of seed 001 §3.6.1.
+    """(N,) int8 :class:`Prefilter` codes of seed 001 §3.6.1 and issue 11.
 
     One code per pair, the first rule that fires in this order: OUTSIDE_WORKSPACE,
-    TOO_WIDE (both removed by the planner), TOO_NARROW, TOO_LOW, COLLIDING, else OK.
+    TOO_WIDE, TOO_LOW (all three removed by the planner before its sample),
+    TOO_NARROW, COLLIDING, APPROACH_COLLISION, else OK.
 
     Args:
         width: (N,) 3D contact distance, m.
@@ -322,12 +331,15 @@ def prefilter_codes(
         centres: (N, 3) grasp centres, m.
         robot_origin: (3,) robot base position, m.
         config: thresholds.
+        approach_collision: (N,) True where the swept hand meets cloud points
+            (:mod:`core.hand_fit`); None = not checked.
     """
     codes = np.full(width.shape[0], Prefilter.OK, dtype=np.int8)
+    if approach_collision is not None:
+        codes[approach_collision] = Prefilter.APPROACH_COLLISION
     codes[(sphere_counts > config.collision_points).any(axis=1)] = Prefilter.COLLIDING
-    codes[(heights < config.min_contact_height).any(axis=1)] = Prefilter.TOO_LOW
     codes[width < config.narrow_width] = Prefilter.TOO_NARROW
-    removed = removal_codes(width, centres, robot_origin, config)
+    removed = removal_codes(width, centres, robot_origin, config, heights)
     return np.where(removed != Prefilter.OK, removed, codes).astype(np.int8)
 
 

@@ -29,27 +29,39 @@ PG70_FINGER_DEPTH = 0.030  # m, fingertip to palm along the approach
 PG70_FINGER_WIDTH = 0.020  # m, across the closing direction
 PG70_FINGER_THICKNESS = 0.010  # m, along the closing direction
 PG70_PALM_SIZE = (0.090, 0.110, 0.095)  # m, PG-70 housing (x, y, z) in the grasp frame
+PG70_TIP_OFFSET = 0.0  # m, our choice: the grasp origin at the fingertips
+PG70_PAD_LENGTH = 0.020  # m, our choice: the lower 20 mm of the jaw's inner face
 SUCTION_RADIUS = 0.010  # m, a 20 mm cup
 
-# Franka Panda hand (franka_panda/panda.urdf of pybullet_data and the Franka datasheet):
-# 0-80 mm stroke, fingertip pads about 18 mm wide and 45 mm below the hand flange.
+# Franka Panda hand: 0-80 mm stroke (datasheet); the boxes bound the collision meshes
+# of pybullet_data's franka_panda/panda.urdf (meshes/collision/hand.obj, finger.obj),
+# in the grasp frame, whose origin is the TCP 0.1034 m below the flange (sim/robot.py):
+# hand mesh x ±31.6 mm, y -104..100 mm, z -25.9..66.0 mm below the flange; each finger
+# mesh 21 mm (x) by 26.4 mm (y, its widest, at the root) by 53.8 mm, mounted 58.4 mm
+# below the flange, so the fingertip is 112.2 mm below it (8.8 mm past the TCP) and
+# 46.2 mm below the palm's underside. The flat inner pad is the lowest 17.8 mm.
+# tests/sim/test_hand_geometry.py checks these against pybullet's link AABBs.
 PANDA_MIN_WIDTH = 0.0  # m
 PANDA_OPTIMAL_WIDTH = 0.040  # m, mid-stroke
 PANDA_MAX_WIDTH = 0.080  # m
-PANDA_FINGER_DEPTH = 0.045  # m
-PANDA_FINGER_WIDTH = 0.018  # m
-PANDA_FINGER_THICKNESS = 0.012  # m
-PANDA_PALM_SIZE = (0.063, 0.204, 0.066)  # m
+PANDA_FINGER_DEPTH = 0.0462  # m, fingertip to the palm's underside
+PANDA_FINGER_WIDTH = 0.021  # m
+PANDA_FINGER_THICKNESS = 0.0264  # m
+PANDA_PALM_SIZE = (0.0632, 0.208, 0.0919)  # m (y made symmetric: ±104 mm)
+PANDA_TIP_OFFSET = 0.0088  # m, fingertip past the TCP along the approach
+PANDA_PAD_LENGTH = 0.0178  # m
 
 
 class Prefilter(IntEnum):
     """Why a candidate is marked (seed 001 §3.6.1).
 
-    ``OK``, ``TOO_NARROW``, ``TOO_LOW`` and ``COLLIDING`` candidates are kept (a
-    person labels them, the ranker learns from them). ``OUTSIDE_WORKSPACE`` and
-    ``TOO_WIDE`` candidates are removed by the planner and so never appear in its
-    output; the codes exist for explicitly requested keys
-    (:func:`core.planners.edge_pairs.features_for_keys`) and for documentation.
+    ``OK``, ``TOO_NARROW``, ``COLLIDING`` and ``APPROACH_COLLISION`` candidates are
+    kept (a person labels them, the ranker learns from them). ``OUTSIDE_WORKSPACE``,
+    ``TOO_WIDE`` and ``TOO_LOW`` candidates are removed by the planner before its
+    sample and so never appear in its output; the codes exist for explicitly
+    requested keys (:func:`core.planners.edge_pairs.features_for_keys`) and for
+    documentation. Any code but ``OK`` ranks below every ``OK`` candidate
+    (:meth:`GraspSet.order`).
     """
 
     OK = 0
@@ -58,7 +70,24 @@ class Prefilter(IntEnum):
     COLLIDING = 3  # a sphere feature above the collision threshold
     OUTSIDE_WORKSPACE = 4  # midpoint out of the robot's reach (removed)
     TOO_WIDE = 5  # 3D width above 100 mm (removed)
+    APPROACH_COLLISION = 6  # cloud points inside the hand's swept volume (core.sweep)
     NOT_GRASPABLE = 7  # the planner marks it and says why (seed 003: a standing object); kept, not executed
+
+
+def rank_order(
+    scores: npt.ArrayLike, prefilter: npt.ArrayLike, keys: npt.ArrayLike
+) -> npt.NDArray[np.intp]:
+    """(N,) indices: prefilter OK first, then descending score (NaN last), then key.
+
+    Args:
+        scores: (N,) float scores, higher is better.
+        prefilter: (N,) int :class:`Prefilter` codes.
+        keys: (N,) str candidate keys (the tie break).
+    """
+    scores = np.asarray(scores, dtype=np.float64)
+    scores = np.where(np.isnan(scores), -np.inf, scores)
+    marked = np.asarray(prefilter) != Prefilter.OK
+    return np.lexsort((np.asarray(keys), -scores, marked)).astype(np.intp)
 
 
 def _check_positive(value: float, name: str, allow_zero: bool = False) -> None:
@@ -82,6 +111,9 @@ class GripperSpec:
         finger_thickness: finger extent along the closing direction.
         palm_size: (x, y, z) extent of the palm box in the grasp frame.
         suction_radius: suction cup radius.
+        tip_offset: how far the fingertips reach past the grasp origin along the
+            approach (the origin is ``tip_offset`` above the tips).
+        pad_length: length of the fingers' flat inner pads, from the tips up.
     """
 
     kind: str = "two_finger"
@@ -93,14 +125,21 @@ class GripperSpec:
     finger_thickness: float = PG70_FINGER_THICKNESS
     palm_size: tuple[float, float, float] = PG70_PALM_SIZE
     suction_radius: float = SUCTION_RADIUS
+    tip_offset: float = PG70_TIP_OFFSET
+    pad_length: float = PG70_PAD_LENGTH
 
     def __post_init__(self) -> None:
         if self.kind not in GRIPPER_KINDS:
             raise ValueError(f"GripperSpec.kind: expected one of {GRIPPER_KINDS}, got {self.kind!r}")
         _check_positive(self.min_width, "min_width", allow_zero=True)
         for name in ("optimal_width", "max_width", "finger_depth", "finger_width",
-                     "finger_thickness", "suction_radius"):
+                     "finger_thickness", "suction_radius", "pad_length"):
             _check_positive(getattr(self, name), name)
+        _check_positive(self.tip_offset, "tip_offset", allow_zero=True)
+        if self.pad_length > self.finger_depth:
+            raise ValueError(
+                f"GripperSpec.pad_length: {self.pad_length} is longer than the finger ({self.finger_depth})"
+            )
         if self.min_width > self.max_width:
             raise ValueError(
                 f"GripperSpec.min_width: {self.min_width} is above max_width {self.max_width}"
@@ -132,6 +171,8 @@ class GripperSpec:
             finger_width=PANDA_FINGER_WIDTH,
             finger_thickness=PANDA_FINGER_THICKNESS,
             palm_size=PANDA_PALM_SIZE,
+            tip_offset=PANDA_TIP_OFFSET,
+            pad_length=PANDA_PAD_LENGTH,
         )
 
 
@@ -280,9 +321,13 @@ class GraspSet:
         return cls(planner=first.planner, kind=first.kind, feature_names=first.feature_names, **arrays)
 
     def order(self) -> npt.NDArray[np.intp]:
-        """(N,) indices by descending score, ties broken by key; NaN scores last."""
-        scores = np.where(np.isnan(self.scores), -np.inf, self.scores)
-        return np.lexsort((self.keys, -scores)).astype(np.intp)
+        """(N,) rank order: unmarked (prefilter OK) candidates first, then by descending
+        score (NaN last), ties broken by key.
+
+        A marked candidate (any prefilter code) never ranks above an unmarked one
+        (issue 11, seed 001 §3.6.1); it is still in the set, to show and label.
+        """
+        return rank_order(self.scores, self.prefilter, self.keys)
 
     def index_of(self, key: str) -> int:
         """Index of the candidate with this key; ValueError naming the key if absent."""

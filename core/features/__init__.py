@@ -2,7 +2,9 @@
 
 Groups (one module each): ``angle`` (24), ``discontinuity`` (6), ``distance`` (7),
 ``sphere`` (3), ``height`` (2). ``context`` holds the per-scene and per-contact
-precomputation, ``registry`` the names and indicator bands, ``reference`` a naive
+precomputation, ``registry`` the names and indicator bands and the feature sets
+(``FEATURE_SETS``: ``thesis``, the 42, and ``thesis+clearance``, the 42 and the
+extension of ``clearance``; ``feature_columns`` selects a set's columns by name), ``reference`` a naive
 one-pair-at-a-time oracle, ``heuristic`` the hand-made score used before a ranker is
 trained.
 """
@@ -20,25 +22,41 @@ from core.features.distance import distance_features
 from core.features.height import height_features
 from core.features.heuristic import heuristic_score
 from core.features.registry import (
+    CLEARANCE_NAMES,
+    DEFAULT_FEATURE_SET,
     FEATURE_NAMES,
+    FEATURE_SETS,
     N_FEATURES,
+    THESIS,
+    THESIS_CLEARANCE,
     FeatureInfo,
+    feature_columns,
     feature_index,
     feature_registry,
+    feature_set_names,
+    feature_set_of,
 )
 from core.features.sphere import sphere_features
 from core.grasps import GripperSpec
 
 __all__ = [
+    "CLEARANCE_NAMES",
+    "DEFAULT_FEATURE_SET",
     "FEATURE_NAMES",
+    "FEATURE_SETS",
     "N_FEATURES",
+    "THESIS",
+    "THESIS_CLEARANCE",
     "ContactTable",
     "FeatureConfig",
     "FeatureContext",
     "FeatureInfo",
     "contact_table",
+    "feature_columns",
     "feature_index",
     "feature_registry",
+    "feature_set_names",
+    "feature_set_of",
     "heuristic_score",
     "pair_features",
     "prepare_context",

@@ -9,6 +9,7 @@ colours always agree with what the planner marks.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -209,9 +210,75 @@ def feature_registry(
     )
 
 
-def feature_index(name: str) -> int:
-    """Column of a feature name; ValueError naming it if unknown."""
+def feature_index(name: str, feature_names: Sequence[str] = FEATURE_NAMES) -> int:
+    """Column of a feature name in ``feature_names`` (the 42 by default); ValueError naming it if absent."""
+    names = tuple(feature_names)
     try:
-        return FEATURE_NAMES.index(name)
+        return names.index(name)
     except ValueError:
-        raise ValueError(f"feature {name!r}: not one of the {N_FEATURES} feature names") from None
+        raise ValueError(f"feature {name!r}: not one of the {len(names)} feature names") from None
+
+
+# --------------------------------------------------------------------------- feature sets
+
+# The clearance extension (issue 11; values and bands in core.features.clearance): the
+# hand fit of core.hand_fit, kept apart from the thesis's 42.
+CLEARANCE_NAMES: tuple[str, ...] = (
+    "clearance_finger_c1",
+    "clearance_finger_c2",
+    "clearance_palm",
+    "sweep_points",
+    "sweep_points_enlarged",
+    "opening",
+    "grasp_depth",
+)
+THESIS = "thesis"
+THESIS_CLEARANCE = "thesis+clearance"
+FEATURE_SETS: dict[str, tuple[str, ...]] = {
+    THESIS: FEATURE_NAMES,
+    THESIS_CLEARANCE: FEATURE_NAMES + CLEARANCE_NAMES,
+}
+DEFAULT_FEATURE_SET = THESIS  # what a model file without ``feature_set`` was trained on
+
+
+def feature_set_names(feature_set: str) -> tuple[str, ...]:
+    """The column names of a feature set, in order; ValueError naming it if unknown."""
+    try:
+        return FEATURE_SETS[feature_set]
+    except KeyError:
+        raise ValueError(f"feature_set: expected one of {sorted(FEATURE_SETS)}, got {feature_set!r}") from None
+
+
+def feature_set_of(feature_names: Sequence[str]) -> str | None:
+    """The feature set whose names are exactly ``feature_names`` (in order), else None."""
+    names = tuple(str(n) for n in feature_names)
+    for name, columns in FEATURE_SETS.items():
+        if names == columns:
+            return name
+    return None
+
+
+def feature_columns(feature_names: Sequence[str], feature_set: str | Sequence[str]) -> npt.NDArray[np.intp]:
+    """Indices of a feature set's columns in a matrix whose columns are ``feature_names``.
+
+    Args:
+        feature_names: (F,) the matrix's column names (e.g. ``GraspSet.feature_names``).
+        feature_set: a name of ``FEATURE_SETS`` (``thesis`` | ``thesis+clearance``) or
+            an explicit sequence of column names.
+
+    Returns:
+        (K,) intp indices, in the set's order: ``features[:, idx]`` is the set's matrix.
+
+    Raises:
+        ValueError: an unknown set, or a column the matrix lacks (the first few named).
+    """
+    wanted = feature_set_names(feature_set) if isinstance(feature_set, str) else tuple(feature_set)
+    position = {str(name): k for k, name in enumerate(feature_names)}
+    missing = [name for name in wanted if name not in position]
+    if missing:
+        label = feature_set if isinstance(feature_set, str) else f"{len(wanted)} named columns"
+        shown = ", ".join(missing[:3]) + (f" and {len(missing) - 3} more" if len(missing) > 3 else "")
+        raise ValueError(
+            f"feature set {label!r}: {len(missing)} column(s) missing from the {len(position)} given: {shown}"
+        )
+    return np.array([position[name] for name in wanted], dtype=np.intp)

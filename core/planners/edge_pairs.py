@@ -2,9 +2,15 @@
 
 Pipeline: filter the depth (§3.3.1) → edge points (§3.3.2) → all unordered pairs,
 with the removal rules applied chunk by chunk (wider than 100 mm, outside the
-workspace) → a seeded random sample of 10,000 → the 42 features → the marking
-rules (too narrow, too low, colliding; §3.6.1) → top-down poses → a heuristic
-score until a ranker is trained.
+workspace, a contact too close to the table) → a seeded random sample of 10,000 →
+the 42 features → top-down poses, each fitted to the executing hand
+(:mod:`core.hand_fit`: depth, opening, the swept-volume check) → the clearance
+extension features → the marking rules (too narrow, colliding; §3.6.1; approach
+collision, issue 11) → a heuristic score until a ranker is trained.
+
+``GraspSet.width`` is the fitted finger opening (FORMATS.md); the contacts' 3D
+distance is the feature ``dist_3d_euclidean``. ``T_world_grasp`` is the TCP pose:
+the contacts' midpoint moved ``grasp_depth`` along the approach.
 
 Every pair's features depend only on the scene, the configuration and its two
 contact pixels, never on the sampling seed or on which other pairs were sampled.
@@ -34,7 +40,6 @@ from core.candidates import (
 )
 from core.depth import DepthFilterConfig, filter_depth
 from core.features import (
-    FEATURE_NAMES,
     ContactTable,
     FeatureConfig,
     FeatureContext,
@@ -46,11 +51,14 @@ from core.features import (
     prepare_context,
 )
 from core.features.angle import IMAGES, OPERATORS, line_angle, patch_histograms
+from core.features.clearance import ALL_FEATURE_NAMES, clearance_features, clearance_registry
 from core.features.discontinuity import line_pixels
 from core.features.registry import FeatureInfo
 from core.features.sphere import SPHERE_NAMES, sphere_centres
 from core.grasps import GraspSet, GripperSpec, Prefilter
-from core.scene import Scene
+from core.hand_fit import fit_hand
+from core.scene import Scene, cam_to_world, pixels_to_cam
+from core.sweep import CloudIndex, SweepConfig
 
 logger = logging.getLogger(__name__)
 
@@ -76,12 +84,15 @@ class PlannerConfig:
         depth: the depth filter (seed 001 §3.3.1); None uses the scene depth as is.
         candidates: edge detection, prefilter and sampling.
         features: feature extraction.
+        sweep: the executing hand (the Panda) and the rules fitting it to each
+            candidate; independent of ``gripper``, which the thesis features use.
     """
 
     gripper: GripperSpec = field(default_factory=GripperSpec)
     depth: DepthFilterConfig | None = field(default_factory=DepthFilterConfig)
     candidates: CandidateConfig = field(default_factory=CandidateConfig)
     features: FeatureConfig = field(default_factory=FeatureConfig)
+    sweep: SweepConfig = field(default_factory=SweepConfig)
 
     def __post_init__(self) -> None:
         if self.gripper.kind != "two_finger":
@@ -93,8 +104,8 @@ class PlannerConfig:
             )
 
     def registry(self) -> tuple[FeatureInfo, ...]:
-        """The feature registry with bands for this configuration."""
-        return feature_registry(self.gripper, self.features, self.candidates)
+        """The registry of every column the planner writes (the 42, then the clearance set)."""
+        return feature_registry(self.gripper, self.features, self.candidates) + clearance_registry(self.sweep)
 
 
 def _no_progress(fraction: float, message: str) -> None:
@@ -109,7 +120,21 @@ def filtered_depth(scene: Scene, config: PlannerConfig) -> npt.NDArray[np.float3
 
 
 def _empty(config: PlannerConfig) -> GraspSet:
-    return GraspSet.empty(PLANNER_NAME, config.gripper.kind, FEATURE_NAMES)
+    return GraspSet.empty(PLANNER_NAME, config.gripper.kind, ALL_FEATURE_NAMES)
+
+
+def scene_cloud(scene: Scene, depth: npt.NDArray[np.floating], stride: int) -> CloudIndex:
+    """The scene's cloud (every ``stride``-th pixel each way, the table included) for the hand fit.
+
+    Args:
+        scene: the scene (intrinsics and camera pose).
+        depth: (H, W) depth to back-project, m (NaN or 0 = invalid).
+        stride: pixel stride.
+    """
+    sub = np.asarray(depth, dtype=np.float64)[::stride, ::stride]
+    rows, cols = np.nonzero(np.isfinite(sub) & (sub > 0))
+    uv = np.stack([cols * stride, rows * stride], axis=1).astype(np.float64)
+    return CloudIndex(cam_to_world(pixels_to_cam(uv, sub[rows, cols], scene.K), scene.T_world_cam))
 
 
 def surviving_pairs(
@@ -120,16 +145,21 @@ def surviving_pairs(
 ) -> tuple[npt.NDArray[np.int32], npt.NDArray[np.int32]]:
     """All pairs (i < j) of the contact table that pass the removal rules, chunked.
 
+    Removed: wider than ``max_pair_width``, centred outside the workspace, or with a
+    contact less than ``min_contact_height`` above the table.
+
     Returns:
         (M,) int32 i and (M,) int32 j, in row-major pair order.
     """
     kept_i, kept_j = [], []
     total = max(pair_count(len(contacts)), 1)
     done = 0
+    low = contacts.xyz[:, 2] - context.table_z < config.min_contact_height
     for i, j in pair_chunks(len(contacts), config.chunk_size):
         xyz1, xyz2 = contacts.xyz[i], contacts.xyz[j]
         width = np.linalg.norm(xyz2 - xyz1, axis=1)
         codes = removal_codes(width, 0.5 * (xyz1 + xyz2), context.robot_origin, config)
+        codes[(codes == Prefilter.OK) & (low[i] | low[j])] = Prefilter.TOO_LOW
         keep = codes == Prefilter.OK
         kept_i.append(i[keep].astype(np.int32))
         kept_j.append(j[keep].astype(np.int32))
@@ -146,10 +176,21 @@ def grasps_for_pairs(
     i: npt.NDArray[np.integer],
     j: npt.NDArray[np.integer],
     config: PlannerConfig,
+    cloud: CloudIndex,
     progress: Progress = _no_progress,
     start: float = PROGRESS_PAIRS,
 ) -> GraspSet:
-    """Features, prefilter codes, poses, keys and heuristic scores of the pairs (i, j), chunked."""
+    """Features, hand fit, prefilter codes, poses, keys and heuristic scores of the pairs (i, j), chunked.
+
+    Args:
+        context: the prepared scene.
+        contacts: the contact table the indices refer to.
+        i, j: (N,) contact indices of the pairs.
+        config: planner settings.
+        cloud: the scene cloud the hand's approach is checked against.
+        progress: progress callback.
+        start: progress fraction at the start.
+    """
     if i.shape[0] == 0:
         return _empty(config)
     parts = []
@@ -159,25 +200,25 @@ def grasps_for_pairs(
         cj = np.asarray(j[begin : begin + FEATURE_CHUNK_SIZE], dtype=np.intp)
         features = pair_features(context, contacts, ci, cj, config.gripper)
         xyz1, xyz2 = contacts.xyz[ci], contacts.xyz[cj]
-        width = features[:, _COL_WIDTH]
-        centres = 0.5 * (xyz1 + xyz2)
+        contacts_world = np.stack([xyz1, xyz2], axis=1)
+        fit = fit_hand(cloud, top_down_poses(xyz1, xyz2), contacts_world, context.table_z, config.sweep)
         codes = prefilter_codes(
-            width, features[:, _COL_HEIGHTS], features[:, _COL_SPHERES], centres, context.robot_origin,
-            config.candidates,
+            features[:, _COL_WIDTH], features[:, _COL_HEIGHTS], features[:, _COL_SPHERES], 0.5 * (xyz1 + xyz2),
+            context.robot_origin, config.candidates, approach_collision=fit.collides,
         )
-        stored = features.astype(np.float32)
-        score = heuristic_score(stored, FEATURE_NAMES)  # reproducible from the stored features
+        stored = np.concatenate([features, clearance_features(fit)], axis=1).astype(np.float32)
+        score = heuristic_score(stored, ALL_FEATURE_NAMES)  # reproducible from the stored features
         parts.append(
             GraspSet(
                 planner=PLANNER_NAME,
                 kind=config.gripper.kind,
                 keys=indexed_pair_keys(contacts.px, ci, cj),
-                T_world_grasp=top_down_poses(xyz1, xyz2),
-                width=width,
-                contacts_world=np.stack([xyz1, xyz2], axis=1),
+                T_world_grasp=fit.T_world_grasp,
+                width=fit.opening,
+                contacts_world=contacts_world,
                 contacts_px=np.stack([contacts.px[ci], contacts.px[cj]], axis=1).astype(np.int32),
                 features=stored,
-                feature_names=FEATURE_NAMES,
+                feature_names=ALL_FEATURE_NAMES,
                 quality=score,
                 scores=score.copy(),
                 prefilter=codes,
@@ -226,7 +267,8 @@ def plan(
     chosen = sample_indices(i.shape[0], config.candidates.sample_size, seed)
     if chosen.size == 0:
         logger.warning("scene %r: every pair was removed by the prefilter", scene.name)
-    grasps = grasps_for_pairs(context, contacts, i[chosen], j[chosen], config, report)
+    cloud = scene_cloud(scene, context.depth, config.sweep.cloud_stride)
+    grasps = grasps_for_pairs(context, contacts, i[chosen], j[chosen], config, cloud, report)
     report(PROGRESS_DONE, f"{len(grasps)} candidates")
     return grasps
 
@@ -255,8 +297,8 @@ def features_for_keys(
     """Recompute the candidates with exactly these keys, in this order.
 
     Any pair of pixels with valid filtered depth is accepted, edge point or not.
-    Prefilter codes include the removal codes (``TOO_WIDE``, ``OUTSIDE_WORKSPACE``)
-    because nothing is removed here.
+    Prefilter codes include the removal codes (``TOO_WIDE``, ``OUTSIDE_WORKSPACE``,
+    ``TOO_LOW``) because nothing is removed here.
 
     Args:
         scene: the scene the keys refer to.
@@ -279,8 +321,8 @@ def features_for_keys(
     inverse = inverse.reshape(-1)
     contacts = contact_table(context, unique)
     i, j = inverse[: len(keys)], inverse[len(keys) :]
-    grasps = grasps_for_pairs(context, contacts, i, j, config)
-    return grasps
+    cloud = scene_cloud(scene, context.depth, config.sweep.cloud_stride)
+    return grasps_for_pairs(context, contacts, i, j, config, cloud)
 
 
 # --------------------------------------------------------------------------- explain
@@ -359,7 +401,7 @@ def explain(
         }
     centres = sphere_centres(xyz[None, 0], xyz[None, 1], features_config.sphere_offset, config.gripper.finger_depth)[0]
     values = single.features[0].astype(np.float64)
-    registry = feature_registry(config.gripper, features_config, config.candidates)
+    registry = config.registry()
     return {
         "key": key,
         "contacts_px": px,

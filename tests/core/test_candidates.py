@@ -92,10 +92,11 @@ def test_bad_keys_raise_naming_the_key(key: str) -> None:
         parse_pair_key(key)
 
 
-def _codes(width, heights=(0.05, 0.05), spheres=(0, 0, 0), centre=(0.3, 0.0, 0.05)) -> int:
+def _codes(width, heights=(0.05, 0.05), spheres=(0, 0, 0), centre=(0.3, 0.0, 0.05), approach=False) -> int:
     return int(
         prefilter_codes(
-            np.array([width]), np.array([heights]), np.array([spheres], dtype=float), np.array([centre]), ROBOT, CONFIG
+            np.array([width]), np.array([heights]), np.array([spheres], dtype=float), np.array([centre]), ROBOT, CONFIG,
+            approach_collision=np.array([approach]),
         )[0]
     )
 
@@ -109,8 +110,11 @@ def test_each_prefilter_rule_on_hand_made_pairs() -> None:
     assert _codes(0.050, spheres=(0, 31, 0)) == Prefilter.COLLIDING  # > 30 points
     assert _codes(0.050, spheres=(30, 30, 30)) == Prefilter.OK
     assert _codes(0.050, centre=(0.9, 0.0, 0.05)) == Prefilter.OUTSIDE_WORKSPACE  # > 0.855 m
-    # Removal rules take precedence, then narrow, low, colliding.
-    assert _codes(0.010, heights=(0.0, 0.0), spheres=(99, 99, 99)) == Prefilter.TOO_NARROW
+    assert _codes(0.050, approach=True) == Prefilter.APPROACH_COLLISION  # the swept hand meets points
+    # Removal rules (now with too low, issue 11) take precedence, then narrow, colliding, approach.
+    assert _codes(0.010, heights=(0.0, 0.0), spheres=(99, 99, 99)) == Prefilter.TOO_LOW
+    assert _codes(0.010, spheres=(99, 99, 99), approach=True) == Prefilter.TOO_NARROW
+    assert _codes(0.050, spheres=(99, 99, 99), approach=True) == Prefilter.COLLIDING
     assert _codes(0.050, heights=(0.0, 0.0), spheres=(99, 99, 99)) == Prefilter.TOO_LOW
     assert _codes(0.2, centre=(2.0, 0, 0)) == Prefilter.OUTSIDE_WORKSPACE
 
@@ -121,6 +125,8 @@ def test_removal_codes_and_unlimited_workspace() -> None:
     assert removal_codes(width, centres, ROBOT, CONFIG).tolist() == [0, 5, 4, 5]
     unlimited = CandidateConfig(workspace_radius=None)
     assert removal_codes(width, centres, ROBOT, unlimited).tolist() == [0, 5, 0, 5]
+    heights = np.array([[0.05, 0.014], [0.0, 0.0], [0.0, 0.0], [0.05, 0.05]])
+    assert removal_codes(width, centres, ROBOT, CONFIG, heights).tolist() == [2, 5, 4, 5]
 
 
 def test_sampling_is_seeded_sorted_and_complete_when_asked() -> None:

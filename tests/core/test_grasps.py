@@ -112,8 +112,31 @@ def test_load_npz_names_a_missing_field(tmp_path: Path) -> None:
 
 def test_order_is_by_descending_score_then_key_with_nan_last() -> None:
     grasps = GraspSet(**{**_grasps(4).__dict__, "scores": np.array([1.0, np.nan, 2.0, 1.0]),
-                         "keys": np.array(["edge:b", "edge:a", "edge:c", "edge:a0"])})
+                         "keys": np.array(["edge:b", "edge:a", "edge:c", "edge:a0"]),
+                         "prefilter": np.zeros(4, dtype=np.int8)})
     assert grasps.order().tolist() == [2, 3, 0, 1]
     assert grasps.index_of("edge:c") == 2
     with pytest.raises(ValueError, match="edge:zz"):
         grasps.index_of("edge:zz")
+
+
+def test_a_marked_candidate_never_ranks_above_an_unmarked_one() -> None:
+    rng = np.random.default_rng(5)
+    for _ in range(20):
+        n = int(rng.integers(1, 40))
+        base = _grasps(n, seed=int(rng.integers(1 << 30)))
+        scores = rng.normal(size=n)
+        scores[rng.random(n) < 0.2] = np.nan
+        prefilter = np.where(rng.random(n) < 0.5, 0, rng.choice([1, 3, 6, 7], n)).astype(np.int8)
+        grasps = GraspSet(**{**base.__dict__, "scores": scores, "prefilter": prefilter})
+        order = grasps.order()
+        assert sorted(order.tolist()) == list(range(n))
+        marked = grasps.prefilter[order] != Prefilter.OK
+        assert not np.any(np.diff(marked.astype(int)) < 0)  # once marked, marked to the end
+        for block in (order[~marked], order[marked]):  # each block by descending score, NaN last
+            s = np.where(np.isnan(grasps.scores[block]), -np.inf, grasps.scores[block])
+            assert np.all(s[1:] <= s[:-1])
+    # A marked candidate with the best score still ranks after an unmarked one with the worst.
+    grasps = GraspSet(**{**_grasps(2).__dict__, "scores": np.array([9.0, np.nan]),
+                         "prefilter": np.array([Prefilter.APPROACH_COLLISION, Prefilter.OK], dtype=np.int8)})
+    assert grasps.order().tolist() == [1, 0]

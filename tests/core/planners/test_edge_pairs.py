@@ -11,6 +11,7 @@ import pytest
 
 from core.candidates import parse_pair_key
 from core.features import FEATURE_NAMES, feature_index
+from core.features.clearance import ALL_FEATURE_NAMES, CLEARANCE_NAMES
 from core.grasps import GripperSpec, Prefilter
 from core.planners.edge_pairs import PlannerConfig, explain, features_for_keys, filtered_depth, plan
 from core.scene import Scene
@@ -19,13 +20,20 @@ from core.scene import Scene
 def test_plan_returns_a_consistent_grasp_set(cluttered_plan, cluttered: Scene, small_sample_config) -> None:
     grasps = cluttered_plan
     assert grasps.planner == "edge_pairs" and grasps.kind == "two_finger"
-    assert len(grasps) == 2000 and grasps.feature_names == FEATURE_NAMES
+    assert len(grasps) == 2000 and grasps.feature_names == ALL_FEATURE_NAMES
+    assert grasps.feature_names == FEATURE_NAMES + CLEARANCE_NAMES  # the 42 first, unchanged
     assert len(set(grasps.keys.tolist())) == len(grasps)
-    # Removed pairs never appear.
-    assert set(np.unique(grasps.prefilter).tolist()) <= {Prefilter.OK, Prefilter.TOO_NARROW, Prefilter.TOO_LOW,
-                                                         Prefilter.COLLIDING}
-    assert np.all(grasps.width <= 0.100)
-    np.testing.assert_allclose(grasps.width, grasps.features[:, feature_index("dist_3d_euclidean")], rtol=1e-6)
+    # Removed pairs (too wide, outside the workspace, too low) never appear.
+    assert set(np.unique(grasps.prefilter).tolist()) <= {Prefilter.OK, Prefilter.TOO_NARROW, Prefilter.COLLIDING,
+                                                         Prefilter.APPROACH_COLLISION}
+    # The width is the fitted opening of the Panda hand, at least the contacts' distance across.
+    hand = small_sample_config.sweep.hand
+    assert np.all(grasps.width <= hand.max_width + 1e-9)
+    np.testing.assert_allclose(grasps.width, grasps.features[:, feature_index("opening", ALL_FEATURE_NAMES)] / 1000,
+                               rtol=1e-6)
+    across = np.abs(np.einsum("ni,ni->n", grasps.contacts_world[:, 1] - grasps.contacts_world[:, 0],
+                              grasps.T_world_grasp[:, :3, 1]))
+    assert np.all(grasps.width >= np.minimum(across, hand.max_width) - 1e-6)
     for key, px in zip(grasps.keys[:50], grasps.contacts_px[:50]):
         assert parse_pair_key(key) == (tuple(px[0]), tuple(px[1]))
     # Contacts are the contact pixels back-projected with the filtered depth.
@@ -33,7 +41,13 @@ def test_plan_returns_a_consistent_grasp_set(cluttered_plan, cluttered: Scene, s
     depth = filtered_depth(cluttered, small_sample_config)[px[:, 1], px[:, 0]]
     world = cluttered.pixels_to_world(px.astype(float), depth=depth)
     np.testing.assert_allclose(world.reshape(-1, 2, 3), grasps.contacts_world, atol=1e-9)
-    np.testing.assert_allclose(grasps.T_world_grasp[:, :3, 3], grasps.contacts_world.mean(axis=1))
+    # The TCP is the contacts' midpoint moved grasp_depth along the approach (world -z).
+    depth = grasps.features[:, feature_index("grasp_depth", ALL_FEATURE_NAMES)].astype(np.float64) / 1000
+    expected = grasps.contacts_world.mean(axis=1) + depth[:, None] * grasps.T_world_grasp[:, :3, 2]
+    np.testing.assert_allclose(grasps.T_world_grasp[:, :3, 3], expected, atol=1e-6)
+    # Fingertips above the table, contacts on the pads.
+    tips = grasps.T_world_grasp[:, 2, 3] - hand.tip_offset
+    assert np.all(tips >= cluttered.table_z + small_sample_config.sweep.table_margin - 1e-6)
     np.testing.assert_allclose(grasps.scores, grasps.quality)
 
 
@@ -42,12 +56,27 @@ def test_the_prefilter_marks_match_the_features(cluttered_plan, small_sample_con
     cfg = small_sample_config.candidates
     f = grasps.features.astype(np.float64)
     low = np.minimum(f[:, feature_index("height_c1")], f[:, feature_index("height_c2")]) < cfg.min_contact_height
-    narrow = grasps.width < cfg.narrow_width
+    assert not low.any()  # removed before the sample
+    narrow = f[:, feature_index("dist_3d_euclidean")] < cfg.narrow_width
     colliding = (f[:, [feature_index(n) for n in ("sphere_c1", "sphere_c2", "sphere_palm")]] > cfg.collision_points).any(1)
-    expected = np.select([narrow, low, colliding], [Prefilter.TOO_NARROW, Prefilter.TOO_LOW, Prefilter.COLLIDING],
-                         Prefilter.OK)
+    approach = f[:, feature_index("sweep_points", ALL_FEATURE_NAMES)] > 0
+    expected = np.select([narrow, colliding, approach],
+                         [Prefilter.TOO_NARROW, Prefilter.COLLIDING, Prefilter.APPROACH_COLLISION], Prefilter.OK)
     np.testing.assert_array_equal(grasps.prefilter, expected)
-    assert {Prefilter.OK, Prefilter.TOO_LOW, Prefilter.COLLIDING} <= set(grasps.prefilter.tolist())
+    assert {Prefilter.OK, Prefilter.COLLIDING, Prefilter.APPROACH_COLLISION} <= set(grasps.prefilter.tolist())
+
+
+def test_too_low_pairs_are_removed_before_the_sample(cluttered, cluttered_plan, small_sample_config) -> None:
+    everything = plan(cluttered, replace(small_sample_config, candidates=replace(small_sample_config.candidates,
+                                                                                 sample_size=None)))
+    heights = everything.features[:, [feature_index("height_c1"), feature_index("height_c2")]]
+    assert np.all(heights >= small_sample_config.candidates.min_contact_height - 1e-6)
+    assert len(everything) > 2000 and len(cluttered_plan) == 2000  # the sample is full of non-low pairs
+    # A low pair asked for by key is still recomputed, and marked.
+    table_px = (5, 5)
+    low_key = f"edge:{table_px[0]},{table_px[1]}:{table_px[0] + 20},{table_px[1]}"
+    again = features_for_keys(cluttered, [low_key], small_sample_config)
+    assert again.prefilter.tolist() == [Prefilter.TOO_LOW]
 
 
 def test_keys_and_features_are_stable_across_seeds_and_runs(cluttered, cluttered_plan, small_sample_config) -> None:
@@ -94,7 +123,7 @@ def test_no_valid_depth_or_no_edges_gives_an_empty_set(box_scene, caplog) -> Non
     with caplog.at_level(logging.WARNING):
         for scene in (blank, flat):
             grasps = plan(scene)
-            assert len(grasps) == 0 and grasps.features.shape == (0, 42)
+            assert len(grasps) == 0 and grasps.features.shape == (0, len(ALL_FEATURE_NAMES))
     assert "no valid depth" in caplog.text and "edge points" in caplog.text
 
 
@@ -119,7 +148,9 @@ def test_the_box_is_grasped_across_its_top(box_scene) -> None:
     grasps = plan(box_scene, PlannerConfig(depth=None))
     best = grasps.order()[0]
     assert grasps.prefilter[best] == Prefilter.OK
-    assert grasps.width[best] == pytest.approx(0.05, abs=0.003)
+    distance = grasps.features[best, feature_index("dist_3d_euclidean")]
+    assert distance == pytest.approx(0.05, abs=0.003)
+    assert grasps.width[best] == pytest.approx(0.080)  # nothing beside the box: the Panda's full opening
     assert grasps.contacts_world[best, :, 2] == pytest.approx([0.05, 0.05], abs=1e-3)
 
 

@@ -1,0 +1,239 @@
+"""Fit the executing hand to each candidate: its opening and depth from the free space, and the approach check.
+
+For each candidate (a top-down pose at the contacts' midpoint):
+
+1. **Depth.** The grasp origin (the TCP) goes ``depth`` further along the approach.
+   Allowed depths keep both contacts on the finger pads (``pad_margin`` inside their
+   ends) and the fingertips ``table_margin`` above the table; ``depth_levels``
+   depths from the deepest allowed to the shallowest are tried, deepest first.
+2. **Opening.** At each depth, per finger: the nearest cloud point outside the
+   contact, in the finger's path (its x extent, from the palm's underside to the
+   fingertip); the opening is the widest the hand allows that keeps
+   ``finger_clearance`` from that point, and at least the contacts' width across the
+   closing direction plus ``opening_margin`` a side.
+3. **Check.** The first depth where the fingers fit and the swept palm holds no
+   point wins; when none does, the deepest depth at the narrowest opening is kept
+   and the candidate is an approach collision. The count of cloud points inside the
+   swept volume (:mod:`core.sweep`) and the clearance figures are reported.
+
+Everything is vectorised over candidates: one KD-tree gather of every candidate's
+region of interest, then numpy reductions per depth.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from core.sweep import (
+    FINGER_CELL,
+    PALM_CELL,
+    CloudIndex,
+    SweepConfig,
+    gather,
+    inside_any,
+    inside_hand,
+    palm_covers_fingers,
+)
+
+TINY = 1e-9  # m, below any length that matters
+
+
+@dataclass(frozen=True)
+class HandFit:
+    """The fitted hand per candidate (struct of arrays, N candidates).
+
+    Attributes:
+        T_world_grasp: (N, 4, 4) grasp poses after the depth shift.
+        opening: (N,) finger opening, m.
+        depth: (N,) shift of the grasp origin along the approach past the contacts'
+            midpoint, m (positive = deeper).
+        swept_points: (N,) cloud points inside the swept volume (0 = free approach).
+        enlarged_points: (N,) cloud points inside the volume grown by ``enlarge``.
+        finger_margin: (N, 2) free gap outside the finger at contact 1 (-y) and at
+            contact 2 (+y), m, capped at ``margin_cap``; negative inside a point.
+        palm_margin: (N,) gap between the palm's underside and the highest point
+            below it, m, capped at ``margin_cap``; negative when a point is above it.
+    """
+
+    T_world_grasp: npt.NDArray[np.float64]
+    opening: npt.NDArray[np.float64]
+    depth: npt.NDArray[np.float64]
+    swept_points: npt.NDArray[np.int64]
+    enlarged_points: npt.NDArray[np.int64]
+    finger_margin: npt.NDArray[np.float64]
+    palm_margin: npt.NDArray[np.float64]
+
+    @property
+    def collides(self) -> npt.NDArray[np.bool_]:
+        """(N,) True where the approach meets cloud points."""
+        return self.swept_points > 0
+
+
+def depth_range(
+    T_base: npt.NDArray[np.float64],
+    contacts_local: npt.NDArray[np.float64],
+    table_z: float,
+    config: SweepConfig,
+) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+    """(N,) shallowest and (N,) deepest allowed depth, m (equal when the rules conflict).
+
+    Args:
+        T_base: (N, 4, 4) poses at the contacts' midpoint.
+        contacts_local: (N, k, 3) contacts in those frames, m.
+        table_z: the table plane's height, m.
+        config: the hand and margins.
+    """
+    hand = config.hand
+    z = contacts_local[..., 2]
+    # Pad: tip - pad_length + margin <= z - depth <= tip - margin for every contact.
+    shallow = z.max(axis=1) - (hand.tip_offset - config.pad_margin)
+    deep = z.min(axis=1) - (hand.tip_offset - hand.pad_length + config.pad_margin)
+    # Table: the fingertip face's lowest corner (at the widest opening) stays above it.
+    R = T_base[:, :3, :3]
+    reach_y = 0.5 * hand.max_width + hand.finger_thickness
+    lowest = (
+        T_base[:, 2, 3] + hand.tip_offset * R[:, 2, 2]
+        - 0.5 * hand.finger_width * np.abs(R[:, 2, 0]) - reach_y * np.abs(R[:, 2, 1])
+    )
+    down = -R[:, 2, 2]
+    room = lowest - (table_z + config.table_margin)
+    table_limit = np.where(down > TINY, room / np.maximum(down, TINY), np.inf)
+    deep = np.minimum(deep, table_limit)
+    shallow = np.minimum(shallow, deep)
+    return shallow, deep
+
+
+def _regions(
+    half_min: npt.NDArray[np.float64], shallow: npt.NDArray[np.float64], deep: npt.NDArray[np.float64],
+    config: SweepConfig,
+) -> tuple[tuple[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]:
+    """Regions of interest in the base frames: (finger lo, hi) (N, 2, 3) and (palm lo, hi) (N, 1, 3)."""
+    hand = config.hand
+    n = half_min.shape[0]
+    grow = config.enlarge
+    outward = max(config.enlarge, config.margin_cap + config.finger_clearance)
+    palm_bottom = hand.tip_offset - hand.finger_depth
+    finger_top = palm_bottom if palm_covers_fingers(hand, hand.max_width) else palm_bottom - config.pregrasp_distance
+    fx = 0.5 * hand.finger_width + grow
+    y_in = half_min - grow
+    y_out = np.full(n, 0.5 * hand.max_width + hand.finger_thickness + outward)
+    z_lo = shallow + finger_top - grow
+    z_hi = deep + hand.tip_offset + grow
+    finger_lo = np.empty((n, 2, 3))
+    finger_hi = np.empty((n, 2, 3))
+    finger_lo[:, 0] = np.stack([np.full(n, -fx), y_in, z_lo], axis=1)
+    finger_hi[:, 0] = np.stack([np.full(n, fx), y_out, z_hi], axis=1)
+    finger_lo[:, 1] = np.stack([np.full(n, -fx), -y_out, z_lo], axis=1)
+    finger_hi[:, 1] = np.stack([np.full(n, fx), -y_in, z_hi], axis=1)
+    px, py, pz = hand.palm_size
+    palm_lo = np.empty((n, 1, 3))
+    palm_hi = np.empty((n, 1, 3))
+    palm_lo[:, 0] = np.stack(
+        [np.full(n, -0.5 * px - grow), np.full(n, -0.5 * py - grow),
+         shallow + palm_bottom - pz - config.pregrasp_distance - grow], axis=1
+    )
+    palm_hi[:, 0] = np.stack(
+        [np.full(n, 0.5 * px + grow), np.full(n, 0.5 * py + grow),
+         deep + palm_bottom + max(grow, config.margin_cap)], axis=1
+    )
+    return (finger_lo, finger_hi), (palm_lo, palm_hi)
+
+
+def _segment_min(values: np.ndarray, cand: np.ndarray, mask: np.ndarray, n: int) -> np.ndarray:
+    out = np.full(n, np.inf)
+    np.minimum.at(out, cand[mask], values[mask])
+    return out
+
+
+def fit_hand(
+    index: CloudIndex,
+    T_base: npt.NDArray[np.float64],
+    contacts_world: npt.NDArray[np.float64],
+    table_z: float,
+    config: SweepConfig | None = None,
+) -> HandFit:
+    """Choose each candidate's depth and opening and check its approach (module docstring).
+
+    Args:
+        index: the scene cloud (all of it, the table included) and its trees.
+        T_base: (N, 4, 4) grasp poses with the origin at the contacts' midpoint.
+        contacts_world: (N, k, 3) the contacts, m.
+        table_z: the table plane's height, m.
+        config: the hand and the rules.
+    """
+    config = config or SweepConfig()
+    hand = config.hand
+    T_base = np.asarray(T_base, dtype=np.float64).reshape(-1, 4, 4)
+    n = T_base.shape[0]
+    R, origin = T_base[:, :3, :3], T_base[:, :3, 3]
+    contacts_local = np.einsum("nji,nkj->nki", R, np.asarray(contacts_world, dtype=np.float64) - origin[:, None])
+    half_max = 0.5 * hand.max_width
+    half_min = np.minimum(np.abs(contacts_local[..., 1]).max(axis=1) + config.opening_margin, half_max)
+    shallow, deep = depth_range(T_base, contacts_local, table_z, config)
+    levels = config.depth_levels
+    steps = np.linspace(0.0, 1.0, levels) if levels > 1 else np.zeros(1)
+    depths = deep[None, :] - steps[:, None] * (deep - shallow)[None, :]  # (L, N), deepest first
+
+    (finger_lo, finger_hi), (palm_lo, palm_hi) = _regions(half_min, shallow, deep, config)
+    fingers = gather(index, T_base, finger_lo, finger_hi, FINGER_CELL)
+    palm = gather(index, T_base, palm_lo, palm_hi, PALM_CELL)
+    # A point in a finger region and the palm region is owned once (by the finger region).
+    palm_owned = palm.owned & ~inside_any(palm.xyz, palm.cand, finger_lo, finger_hi)
+    cand = np.concatenate([fingers.cand, palm.cand])
+    owned = np.concatenate([fingers.owned, palm_owned])
+    x, y, z_base = np.concatenate([fingers.xyz, palm.xyz], axis=1)
+
+    palm_bottom = hand.tip_offset - hand.finger_depth
+    finger_top = palm_bottom if palm_covers_fingers(hand, hand.max_width) else palm_bottom - config.pregrasp_distance
+    px, py, pz = hand.palm_size
+    palm_top = palm_bottom - pz - config.pregrasp_distance
+    ay = np.abs(y)
+    in_finger_x = np.abs(x) <= 0.5 * hand.finger_width
+    in_palm_xy = (np.abs(x) <= 0.5 * px) & (ay <= 0.5 * py)
+    side_plus = y > 0
+    beyond = ay >= half_min[cand]
+    half_open = np.empty((levels, n))
+    nearest = np.empty((levels, 2, n))
+    fits = np.empty((levels, n), dtype=bool)
+    for k in range(levels):
+        z = z_base - depths[k][cand]
+        in_path = in_finger_x & beyond & (z >= finger_top) & (z <= hand.tip_offset)
+        nearest[k, 0] = _segment_min(ay, cand, in_path & ~side_plus & (y < 0), n)
+        nearest[k, 1] = _segment_min(ay, cand, in_path & side_plus, n)
+        free = nearest[k].min(axis=0) - hand.finger_thickness - config.finger_clearance
+        half_open[k] = np.minimum(half_max, free)
+        palm_hit = in_palm_xy & (z >= palm_top) & (z <= palm_bottom)
+        palm_blocked = np.bincount(cand[palm_hit], minlength=n) > 0
+        fits[k] = (half_open[k] >= half_min - TINY) & ~palm_blocked
+
+    chosen = np.where(fits.any(axis=0), np.argmax(fits, axis=0), 0)
+    rows = np.arange(n)
+    half = np.where(fits[chosen, rows], half_open[chosen, rows], half_min)
+    depth = depths[chosen, rows]
+    opening = 2.0 * half
+
+    T = T_base.copy()
+    T[:, :3, 3] += depth[:, None] * R[:, :, 2]
+    tcp = np.stack([x, y, z_base - depth[cand]])
+    half_c = half[cand]
+    in_fingers, in_palm = inside_hand(tcp, half_c, hand, config.pregrasp_distance)
+    swept = np.bincount(cand[owned & (in_fingers | in_palm)], minlength=n).astype(np.int64)
+    in_fingers, in_palm = inside_hand(tcp, half_c, hand, config.pregrasp_distance, config.enlarge)
+    enlarged = np.bincount(cand[owned & (in_fingers | in_palm)], minlength=n).astype(np.int64)
+
+    cap = config.margin_cap
+    margin = np.minimum(nearest[chosen, :, rows] - (half[:, None] + hand.finger_thickness), cap)
+    under_palm = in_palm_xy & (tcp[2] >= palm_top)
+    palm_margin = np.minimum(_segment_min(tcp[2] - palm_bottom, cand, under_palm, n), cap)
+    return HandFit(
+        T_world_grasp=T,
+        opening=opening,
+        depth=depth,
+        swept_points=swept,
+        enlarged_points=enlarged,
+        finger_margin=margin,
+        palm_margin=palm_margin,
+    )

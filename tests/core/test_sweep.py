@@ -1,0 +1,169 @@
+"""The swept-volume check against a brute-force oracle, and the hand fit on hand-computed cases."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from core.candidates import top_down_poses
+from core.grasps import GripperSpec
+from core.hand_fit import fit_hand
+from core.sweep import CloudIndex, SweepConfig, swept_point_counts
+
+PANDA = GripperSpec.panda()
+PREGRASP = 0.10  # m
+
+
+def _oracle_counts(points: np.ndarray, T: np.ndarray, opening: np.ndarray, hand: GripperSpec,
+                   pregrasp: float, enlarge: float = 0.0) -> np.ndarray:
+    """One candidate at a time, every point against each swept box (fingers, palm) in its grasp frame."""
+    counts = []
+    for n in range(T.shape[0]):
+        R, t = T[n, :3, :3], T[n, :3, 3]
+        half = opening[n] / 2.0
+        tip = hand.tip_offset
+        root = hand.tip_offset - hand.finger_depth  # the palm's underside
+        boxes = [
+            ((-hand.finger_width / 2, half, root - pregrasp),
+             (hand.finger_width / 2, half + hand.finger_thickness, tip)),
+            ((-hand.finger_width / 2, -half - hand.finger_thickness, root - pregrasp),
+             (hand.finger_width / 2, -half, tip)),
+            ((-hand.palm_size[0] / 2, -hand.palm_size[1] / 2, root - hand.palm_size[2] - pregrasp),
+             (hand.palm_size[0] / 2, hand.palm_size[1] / 2, root)),
+        ]
+        local = (points - t) @ R  # rows: R^T (p - t)
+        inside = np.zeros(len(points), dtype=bool)
+        for lo, hi in boxes:
+            inside |= np.all((local >= np.array(lo) - enlarge) & (local <= np.array(hi) + enlarge), axis=1)
+        counts.append(int(inside.sum()))
+    return np.array(counts)
+
+
+def _random_poses(rng: np.random.Generator, n: int, top_down: bool) -> np.ndarray:
+    T = np.tile(np.eye(4), (n, 1, 1))
+    for k in range(n):
+        if top_down:
+            yaw = rng.uniform(0, 2 * np.pi)
+            c, s = np.cos(yaw), np.sin(yaw)
+            T[k, :3, :3] = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]]) @ np.diag([1.0, -1.0, -1.0])
+        else:
+            q, r = np.linalg.qr(rng.normal(size=(3, 3)))
+            q = q * np.sign(np.diag(r))
+            T[k, :3, :3] = q if np.linalg.det(q) > 0 else -q
+        T[k, :3, 3] = rng.uniform(-0.08, 0.08, 3)
+    return T
+
+
+@pytest.mark.parametrize("seed", range(6))
+@pytest.mark.parametrize("top_down", [True, False])
+def test_swept_point_counts_match_the_brute_force_oracle(seed: int, top_down: bool) -> None:
+    rng = np.random.default_rng(seed)
+    points = rng.uniform(-0.15, 0.15, (400, 3))
+    # Half the points near a few grasp origins, so that hits and near misses are frequent.
+    T = _random_poses(rng, 25, top_down)
+    near = T[rng.integers(0, 25, 200), :3, 3] + rng.normal(scale=0.04, size=(200, 3))
+    points = np.concatenate([points, near])
+    opening = rng.uniform(0.0, PANDA.max_width, 25)
+    index = CloudIndex(points)
+    for enlarge in (0.0, 0.005):
+        fast = swept_point_counts(index, T, opening, PANDA, PREGRASP, enlarge)
+        slow = _oracle_counts(points, T, opening, PANDA, PREGRASP, enlarge)
+        np.testing.assert_array_equal(fast, slow)
+    assert slow.max() > 0
+
+
+def test_points_on_a_box_face_count_and_an_empty_cloud_gives_zero() -> None:
+    T = np.eye(4)[None]
+    # The +y finger's inner face at y = 0.02 for a 40 mm opening: boundaries are inside.
+    face = np.array([[0.0, 0.02, 0.0], [0.0, 0.0199, 0.0], [0.0, 0.02, PANDA.tip_offset + 1e-6]])
+    assert swept_point_counts(CloudIndex(face), T, [0.04], PANDA, PREGRASP).tolist() == [1]
+    assert swept_point_counts(CloudIndex(np.zeros((0, 3))), T, [0.04], PANDA, PREGRASP).tolist() == [0]
+
+
+# --------------------------------------------------------------------------- hand-computed fits
+
+GRID = 0.0025  # m, cloud spacing of the hand-made scenes
+
+
+def _face(x: tuple[float, float], y: tuple[float, float], z: float) -> np.ndarray:
+    xs = np.arange(x[0], x[1] + 1e-9, GRID)
+    ys = np.arange(y[0], y[1] + 1e-9, GRID)
+    gx, gy = np.meshgrid(xs, ys, indexing="ij")
+    return np.stack([gx.ravel(), gy.ravel(), np.full(gx.size, z)], axis=1)
+
+
+def _box_on_table(extra: list[np.ndarray] = ()) -> np.ndarray:
+    """The visible cloud of a 50 mm cube at the origin (its top face) and the table around it."""
+    table = _face((-0.2, 0.2), (-0.2, 0.2), 0.0)
+    table = table[(np.abs(table[:, 0]) > 0.025) | (np.abs(table[:, 1]) > 0.025)]
+    return np.concatenate([table, _face((-0.025, 0.025), (-0.025, 0.025), 0.05), *extra])
+
+
+def _fit_across(points: np.ndarray, height: float = 0.05, config: SweepConfig | None = None):
+    c1, c2 = np.array([[0.0, -0.025, height]]), np.array([[0.0, 0.025, height]])
+    T = top_down_poses(c1, c2)
+    return fit_hand(CloudIndex(points), T, np.stack([c1, c2], axis=1), 0.0, config or SweepConfig()), T
+
+
+def test_a_free_box_gets_the_widest_opening_and_the_deepest_pad_depth() -> None:
+    fit, _ = _fit_across(_box_on_table())
+    # Pads: contact at z_tcp = -depth; the pad spans [tip - pad_length, tip], 2 mm margins.
+    expected_depth = PANDA.pad_length - PANDA.tip_offset - 0.002  # 0.0178 - 0.0088 - 0.002 = 7 mm
+    assert fit.depth[0] == pytest.approx(expected_depth, abs=1e-12)
+    assert fit.opening[0] == pytest.approx(PANDA.max_width)
+    assert fit.swept_points.tolist() == [0] and not fit.collides[0]
+    np.testing.assert_allclose(fit.T_world_grasp[0, :3, 3], [0.0, 0.0, 0.05 - expected_depth])
+    # Free margins: nothing beside the fingers or under the palm within the cap.
+    np.testing.assert_allclose(fit.finger_margin[0], [0.010, 0.010])
+    assert fit.palm_margin[0] == pytest.approx(0.010)
+
+
+def test_a_neighbour_narrows_the_opening_to_its_face_minus_finger_and_clearance() -> None:
+    neighbour = _face((-0.03, 0.03), (0.065, 0.115), 0.06)  # nearest point at y = 65 mm, 60 mm high
+    fit, _ = _fit_across(_box_on_table([neighbour]))
+    half = 0.065 - PANDA.finger_thickness - 0.002
+    assert fit.opening[0] == pytest.approx(2 * half)
+    assert fit.swept_points.tolist() == [0]
+    assert fit.finger_margin[0, 1] == pytest.approx(0.002)  # the +y finger keeps the clearance
+    assert fit.finger_margin[0, 0] == pytest.approx(0.010)
+
+
+def test_a_tall_neighbour_under_the_palm_is_an_approach_collision_with_its_count() -> None:
+    tall = _face((-0.03, 0.03), (0.07, 0.12), 0.12)
+    fit, _ = _fit_across(_box_on_table([tall]))
+    assert fit.collides[0]
+    # Kept at the deepest depth and the narrowest opening (contacts + 5 mm a side).
+    assert fit.opening[0] == pytest.approx(0.06)
+    assert fit.depth[0] == pytest.approx(PANDA.pad_length - PANDA.tip_offset - 0.002)
+    inside_palm = (np.abs(tall[:, 0]) <= PANDA.palm_size[0] / 2) & (tall[:, 1] <= PANDA.palm_size[1] / 2)
+    assert fit.swept_points[0] == int(inside_palm.sum()) > 0
+    assert fit.palm_margin[0] < 0
+
+
+def test_a_low_pair_keeps_the_fingertips_above_the_table_and_the_contacts_on_the_pads() -> None:
+    config = SweepConfig()
+    for height in (0.015, 0.02, 0.03, 0.05):
+        fit, _ = _fit_across(_box_on_table(), height=height, config=config)
+        tip_z = fit.T_world_grasp[0, 2, 3] - PANDA.tip_offset  # top-down: the tips are below the TCP
+        assert tip_z >= config.table_margin - 1e-12
+        contact_z_tcp = -fit.depth[0]  # the contacts' height in the TCP frame (z down)
+        pad_lo = PANDA.tip_offset - PANDA.pad_length + config.pad_margin
+        assert pad_lo - 1e-12 <= contact_z_tcp <= PANDA.tip_offset - config.pad_margin + 1e-12
+    # At 20 mm the table rule binds: tips exactly 5 mm above it.
+    fit, _ = _fit_across(_box_on_table(), height=0.02, config=config)
+    assert fit.T_world_grasp[0, 2, 3] - PANDA.tip_offset == pytest.approx(config.table_margin)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_the_fit_count_is_the_check_at_the_fitted_pose_and_opening(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    points = np.concatenate([_box_on_table(), rng.uniform((-0.1, -0.1, 0.0), (0.1, 0.1, 0.12), (40, 3))])
+    c1 = rng.uniform((-0.05, -0.05, 0.02), (0.05, 0.05, 0.08), (40, 3))
+    c2 = c1 + np.concatenate([rng.normal(size=(40, 2)) * 0.02, rng.normal(size=(40, 1)) * 0.005], axis=1)
+    fit = fit_hand(CloudIndex(points), top_down_poses(c1, c2), np.stack([c1, c2], axis=1), 0.0)
+    oracle = _oracle_counts(points, fit.T_world_grasp, fit.opening, PANDA, PREGRASP)
+    np.testing.assert_array_equal(fit.swept_points, oracle)
+    oracle_enlarged = _oracle_counts(points, fit.T_world_grasp, fit.opening, PANDA, PREGRASP, 0.005)
+    np.testing.assert_array_equal(fit.enlarged_points, oracle_enlarged)
+    assert np.all(fit.opening <= PANDA.max_width + 1e-12)
+    assert fit.collides.any() and not fit.collides.all()
