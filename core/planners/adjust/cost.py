@@ -1,9 +1,9 @@
 """The seed's grasp cost (seed 004 §5): seven named terms per pose, vectorised over poses and points.
 
-For P poses at once: the KD-tree hands each pose the cloud points within the box model's
-radius of its origin; every (pose, point) pair is mapped into that pose's grasp frame in
-one array operation, tested against the five boxes, and reduced per pose with
-``np.bincount``. No Python loop runs over points (nor over poses).
+For P poses at once: one KD-tree query picks the cloud points near the batch, every
+(pose, point) pair is mapped into that pose's grasp frame in one batched matrix product,
+tested against the five boxes, and reduced per pose along the point axis (in blocks of
+at most ``_PAIR_BUDGET`` pairs). No Python loop runs over points (nor over poses).
 
 The terms, in ``COST_TERMS`` order (seed 004 §5; the seed's G_x forward, G_y between the
 fingertips and G_z = G_x × G_y are our z, y and −x):
@@ -25,7 +25,6 @@ collision boxes reach below the table (``table_z + table_clearance``) is infeasi
 
 from __future__ import annotations
 
-import itertools
 from dataclasses import dataclass
 
 import numpy as np
@@ -41,6 +40,7 @@ _QUADRANTS = 4
 _TARGET = BOX_NAMES.index("target")
 _SPACE = BOX_NAMES.index("space")
 _COLLISION = [BOX_NAMES.index(name) for name in COLLISION_BOXES]
+_PAIR_BUDGET = 400_000  # (pose, point) pairs per dense block (bounds memory: ~60 MB)
 
 
 @dataclass(frozen=True)
@@ -79,21 +79,20 @@ def rotation_angle(R_a: npt.NDArray[np.float64], R_b: npt.NDArray[np.float64]) -
     return np.arccos(np.clip((trace - 1.0) / 2.0, -1.0, 1.0))
 
 
-def _pairs(cloud: PreparedCloud, centres: npt.NDArray[np.float64], radius: float) -> tuple[np.ndarray, np.ndarray]:
-    """(pose index, point index) of every cloud point within ``radius`` of each pose centre."""
-    neighbours = cloud.tree.query_ball_point(centres, r=radius, return_sorted=False)
-    lengths = np.fromiter((len(n) for n in neighbours), dtype=np.intp, count=len(neighbours))
-    pose_index = np.repeat(np.arange(len(neighbours), dtype=np.intp), lengths)
-    point_index = np.fromiter(itertools.chain.from_iterable(neighbours), dtype=np.intp, count=int(lengths.sum()))
-    return pose_index, point_index
+def _near_points(cloud: PreparedCloud, centres: npt.NDArray[np.float64], radius: float) -> npt.NDArray[np.intp]:
+    """Indices of the cloud points within ``radius`` of any of the (P, 3) ``centres``: one ball
+    query around their midpoint, wide enough for the farthest of them (a superset)."""
+    middle = (centres.min(axis=0) + centres.max(axis=0)) / 2.0
+    spread = float(np.linalg.norm(centres - middle, axis=1).max())
+    return np.asarray(cloud.tree.query_ball_point(middle, r=radius + spread, return_sorted=True), dtype=np.intp)
 
 
 def _inside_boxes(local: npt.NDArray[np.float64], model: GripperBoxModel) -> npt.NDArray[np.bool_]:
-    """(n, 5) bool: each grasp-frame point (n, 3) inside each box (one axis at a time: faster
-    than one broadcast over (n, 5, 3))."""
-    inside = (local[:, 0:1] >= model.lower[:, 0]) & (local[:, 0:1] <= model.upper[:, 0])
+    """(P, M, 5) bool: each grasp-frame point of (P, M, 3) inside each box (one axis at a time:
+    faster than one broadcast over a trailing (5, 3))."""
+    inside = (local[..., 0:1] >= model.lower[:, 0]) & (local[..., 0:1] <= model.upper[:, 0])
     for axis in (1, 2):
-        inside &= (local[:, axis : axis + 1] >= model.lower[:, axis]) & (local[:, axis : axis + 1] <= model.upper[:, axis])
+        inside &= (local[..., axis : axis + 1] >= model.lower[:, axis]) & (local[..., axis : axis + 1] <= model.upper[:, axis])
     return inside
 
 
@@ -102,6 +101,37 @@ def _lowest_z(model: GripperBoxModel, poses: npt.NDArray[np.float64]) -> npt.NDA
     corners = np.concatenate([model.corners(name) for name in COLLISION_BOXES])  # (24, 3)
     z = np.einsum("pj,cj->pc", poses[:, 2, :3], corners) + poses[:, 2, 3:4]
     return z.min(axis=1)
+
+
+def _box_sums(cloud: PreparedCloud, model: GripperBoxModel, poses: npt.NDArray[np.float64]) -> tuple[np.ndarray, ...]:
+    """Per pose of (P, 4, 4): target count, normals sum, (P, 4) quadrant counts of the space
+    box, (P, 3) sum of its grasp-frame points, collision count, contact (any point in any box).
+
+    The KD-tree picks the points near the batch; every (pose, point) pair is then one
+    element of a dense (P, M) array."""
+    n_poses = poses.shape[0]
+    centres, R = poses[:, :3, 3], poses[:, :3, :3]
+    hull_centre, hull_radius = model.hull_sphere
+    index = _near_points(cloud, centres + R @ hull_centre, hull_radius)
+    if index.size == 0:
+        zeros = np.zeros(n_poses)
+        return zeros, zeros, np.zeros((n_poses, _QUADRANTS), np.int64), np.zeros((n_poses, 3)), zeros, zeros > 0
+    local = np.matmul(cloud.points[index][None] - centres[:, None], R)  # (P, M, 3): R^T (p - t) per point
+    inside = _inside_boxes(local, model)  # (P, M, 5)
+    in_target, in_space = inside[..., _TARGET], inside[..., _SPACE]
+    # cos of the angle between G_y (each pose's y axis in the world) and each point's normal.
+    cos = R[:, :, 1] @ cloud.normals[index].T  # (P, M)
+    alignment = 1.0 - 4.0 * cos**2 * (1.0 - cos**2)  # 1 - cos²(2θ - π/2) = 1 - sin²(2θ)
+    positive_y, positive_x = local[..., 1] >= 0.0, local[..., 0] >= 0.0
+    quadrants = [in_space & (positive_y == y) & (positive_x == x) for y in (False, True) for x in (False, True)]
+    return (
+        in_target.sum(axis=1).astype(np.float64),
+        np.where(in_target, alignment, 0.0).sum(axis=1),
+        np.stack([q.sum(axis=1) for q in quadrants], axis=1),
+        np.einsum("pmi,pm->pi", local, in_space),
+        np.any(inside[..., _COLLISION], axis=2).sum(axis=1).astype(np.float64),
+        np.any(inside, axis=(1, 2)),
+    )
 
 
 def evaluate_poses(
@@ -125,46 +155,23 @@ def evaluate_poses(
     """
     poses = np.asarray(poses, dtype=np.float64).reshape(-1, 4, 4)
     T_initial = np.asarray(T_initial, dtype=np.float64)
-    n_poses = poses.shape[0]
     centres = poses[:, :3, 3]
     R = poses[:, :3, :3]
-    hull_centre, hull_radius = model.hull_sphere
-    pose_index, point_index = _pairs(cloud, centres + R @ hull_centre, hull_radius)
-    offsets = cloud.points[point_index] - centres[pose_index]
-    local = np.einsum("nji,nj->ni", R[pose_index], offsets)  # R^T (p - t): grasp-frame points
-    # Many points of the ball lie outside every box: keep those in the boxes' hull.
-    hull_lower, hull_upper = model.hull
-    near = np.all((local >= hull_lower) & (local <= hull_upper), axis=1)
-    pose_index, point_index, local = pose_index[near], point_index[near], local[near]
-    inside = _inside_boxes(local, model)  # (n, 5)
-
-    def per_pose(weights: npt.ArrayLike) -> npt.NDArray[np.float64]:
-        return np.bincount(pose_index, weights=weights, minlength=n_poses)
-
-    in_target = inside[:, _TARGET]
-    in_space = inside[:, _SPACE]
-    target_count = per_pose(in_target)
-    # cos of the angle between G_y (the pose's y axis in the world) and each point's normal.
-    cos = np.einsum("ni,ni->n", cloud.normals[point_index], R[pose_index, :, 1])
-    alignment = 1.0 - 4.0 * cos**2 * (1.0 - cos**2)  # 1 - cos²(2θ - π/2) = 1 - sin²(2θ)
-    normals = per_pose(np.where(in_target, alignment, 0.0))
-    quadrant = 2 * (local[:, 1] >= 0.0) + (local[:, 0] >= 0.0)
-    quadrant_counts = np.bincount(
-        pose_index[in_space] * _QUADRANTS + quadrant[in_space], minlength=n_poses * _QUADRANTS
-    ).reshape(n_poses, _QUADRANTS)
+    chunk = max(1, _PAIR_BUDGET // max(len(cloud), 1))
+    parts = [_box_sums(cloud, model, poses[i : i + chunk]) for i in range(0, poses.shape[0], chunk)]
+    target_count, normals, quadrant_counts, space_sum, collision, contact = (
+        np.concatenate(column) for column in zip(*parts)
+    )
     space_count = quadrant_counts.sum(axis=1).astype(np.float64)
     highest = quadrant_counts.max(axis=1)
     symmetry = np.where(
         highest > 0, quadrant_counts.min(axis=1) / np.maximum(highest, 1), 0.0
     ) * np.minimum(space_count, SYMMETRY_CAP)
-    space_sum = np.stack([per_pose(np.where(in_space, local[:, axis], 0.0)) for axis in range(3)], axis=1)
     centroid = space_sum / np.maximum(space_count, 1.0)[:, None]
     empty_error = empty_centroid_error(model, config)
     centroid_error = np.where(
         space_count > 0, np.linalg.norm(centroid - model.palm_front_centre, axis=1), empty_error
     )
-    collision = per_pose(np.any(inside[:, _COLLISION], axis=1))
-    contact = per_pose(np.any(inside, axis=1)) > 0
     translation = np.sum((centres - T_initial[:3, 3]) ** 2, axis=1)
     rotation = (rotation_angle(T_initial[:3, :3], R) / (np.pi / 2.0)) ** ROTATION_POWER
     terms = np.stack(

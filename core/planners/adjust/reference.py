@@ -2,6 +2,8 @@
 
 It shares no code with ``cost.py`` beyond the box model's corners: every point is mapped
 into the grasp frame with its own matrix product and tested box by box in Python.
+:func:`reference_costs` wraps it as a drop-in for ``evaluate_poses`` so that the same
+search can run on the naive cost (``adjust_on_cloud(..., evaluate=reference_costs)``).
 """
 
 from __future__ import annotations
@@ -11,7 +13,9 @@ import math
 import numpy as np
 import numpy.typing as npt
 
+from core.planners.adjust.cloud import PreparedCloud
 from core.planners.adjust.config import AdjustConfig
+from core.planners.adjust.cost import PoseCosts
 from core.planners.adjust.gripper_model import GripperBoxModel
 
 
@@ -68,3 +72,27 @@ def reference_terms(
     if lowest < table_z + config.table_clearance:
         return terms, math.inf
     return terms, float(sum(w * v for w, v in zip(config.weights, terms)))
+
+
+def reference_contact(points: npt.NDArray[np.float64], model: GripperBoxModel, T_world_grasp: npt.NDArray[np.float64]) -> bool:
+    """True if any point lies in any box of the pose, by a loop."""
+    R, t = T_world_grasp[:3, :3], T_world_grasp[:3, 3]
+    boxes = [model.box(name) for name in ("palm", "finger_neg", "finger_pos", "space", "target")]
+    return any(_inside(R.T @ (point - t), lo, hi) for point in points for lo, hi in boxes)
+
+
+def reference_costs(
+    cloud: PreparedCloud,
+    model: GripperBoxModel,
+    poses: npt.ArrayLike,
+    T_initial: npt.ArrayLike,
+    config: AdjustConfig,
+) -> PoseCosts:
+    """``evaluate_poses`` by loops over poses and points (same arguments, same record)."""
+    poses = np.asarray(poses, dtype=np.float64).reshape(-1, 4, 4)
+    T_initial = np.asarray(T_initial, dtype=np.float64)
+    rows = [reference_terms(cloud.points, cloud.normals, cloud.table_z, model, T, T_initial, config) for T in poses]
+    terms = np.array([row[0] for row in rows], dtype=np.float64).reshape(-1, 7)
+    total = np.array([row[1] for row in rows], dtype=np.float64)
+    contact = np.array([reference_contact(cloud.points, model, T) for T in poses], dtype=bool)
+    return PoseCosts(terms, np.isfinite(total), total, contact)

@@ -15,6 +15,7 @@ Every pose of a batch descends at once: each dimension is one call of the vector
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -28,6 +29,8 @@ from core.planners.adjust.gripper_model import COLLISION_BOXES, GripperBoxModel,
 
 STATUSES = ("adjusted", "unchanged", "no_contact", "no_points")
 _IMPROVEMENT = 1e-12  # a step must lower the cost by more than this
+# (cloud, model, poses (P, 4, 4), T_initial (4, 4), config) -> PoseCosts
+PoseEvaluator = Callable[[PreparedCloud, GripperBoxModel, np.ndarray, np.ndarray, AdjustConfig], PoseCosts]
 
 
 @dataclass(frozen=True)
@@ -143,15 +146,19 @@ def _moved(poses: npt.NDArray[np.float64], dimension: int, amounts: npt.NDArray[
 class _Descent:
     """Coordinate-wise descent of a batch of poses (all dimensions vectorised over the batch)."""
 
-    def __init__(self, cloud: PreparedCloud, model: GripperBoxModel, T_initial: np.ndarray, config: AdjustConfig):
+    def __init__(
+        self, cloud: PreparedCloud, model: GripperBoxModel, T_initial: np.ndarray, config: AdjustConfig,
+        evaluate: PoseEvaluator = evaluate_poses,
+    ):
         self.cloud, self.model, self.T_initial, self.config = cloud, model, T_initial, config
+        self.evaluate = evaluate
         k = np.arange(1, config.steps_each_way + 1, dtype=np.float64)
         self.multiples = np.concatenate([-k[::-1], k])  # e.g. [-2, -1, 1, 2]
         self.evaluations = 0
 
     def costs(self, poses: np.ndarray) -> PoseCosts:
         self.evaluations += poses.shape[0]
-        return evaluate_poses(self.cloud, self.model, poses, self.T_initial, self.config)
+        return self.evaluate(self.cloud, self.model, poses, self.T_initial, self.config)
 
     def step(self, poses: np.ndarray, costs: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """One pass over the dimensions; returns new poses, costs and which poses improved."""
@@ -202,6 +209,7 @@ def adjust_on_cloud(
     gripper: GripperSpec,
     config: AdjustConfig,
     model: GripperBoxModel | None = None,
+    evaluate: PoseEvaluator = evaluate_poses,
 ) -> AdjustmentResult:
     """Adjust one grasp on a prepared cloud (Algorithm 1 of seed 004).
 
@@ -212,13 +220,15 @@ def adjust_on_cloud(
         gripper: the two-finger gripper (sizes the box model).
         config: the search and cost settings.
         model: a box model to use instead of the one cut from ``gripper``.
+        evaluate: the cost of a batch of poses (the vectorised ``evaluate_poses``; the
+            benchmark passes the naive ``reference.reference_costs``).
 
     Returns:
         AdjustmentResult.
     """
     T = np.asarray(T_intended, dtype=np.float64)
     model = box_model(gripper, config.box_model) if model is None else model
-    descent = _Descent(cloud, model, T, config)
+    descent = _Descent(cloud, model, T, config, evaluate)
     before = descent.costs(T[None])
     terms_before, cost_before = before.terms[0], float(before.total[0])
     starts = lift_above_table(start_poses(T, config), model, cloud.table_z + config.table_clearance)

@@ -17,13 +17,14 @@ from core.planners.adjust import (
     AdjustConfig,
     AdjustStage,
     adjust_grasp,
+    adjust_on_cloud,
     box_model,
     evaluate_poses,
     prepare_cloud,
     start_poses,
 )
 from core.planners.adjust.cloud import PreparedCloud
-from core.planners.adjust.reference import reference_terms
+from core.planners.adjust.reference import reference_costs, reference_terms
 from tests.utils import box_scene
 
 PANDA = GripperSpec.panda()
@@ -226,6 +227,19 @@ def test_adjustment_is_deterministic_and_keeps_a_good_grasp_close():
     second = adjust_grasp(BAR, 0.0, T, 0.03, PANDA)
     assert np.array_equal(first.T_adjusted, second.T_adjusted)
     assert np.linalg.norm(first.T_adjusted[:2, 3] - T[:2, 3]) < 0.01
+
+
+def test_the_search_on_the_naive_cost_takes_the_same_path():
+    """The vectorised cost drives the search exactly as the per-point loop does (the benchmark's baseline)."""
+    T = top_down(0.5, 0.006, 0.03, yaw=math.radians(10.0))
+    config = replace(CONFIG, max_steps=4)  # a short descent: the loop is slow
+    cloud = prepare_cloud(bar_points(np.array([0.5, 0.0, 0.0]), (0.10, 0.03, 0.05), spacing=0.01), 0.0, config)
+    fast = adjust_on_cloud(cloud, T, 0.03, PANDA, config, MODEL)
+    naive = adjust_on_cloud(cloud, T, 0.03, PANDA, config, MODEL, evaluate=reference_costs)
+    assert fast.status == naive.status == "adjusted"
+    assert fast.evaluations == naive.evaluations
+    assert np.allclose(fast.path, naive.path, atol=1e-12)
+    assert np.allclose(fast.terms_after, naive.terms_after, rtol=1e-9, atol=1e-12)
 
 
 def test_empty_view_is_reported_not_raised():
