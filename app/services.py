@@ -169,7 +169,7 @@ class Services:
     def rank(self, grasps: GraspSet, ranker: str) -> GraspSet:
         """Score candidates with the heuristic or a registered model."""
         from core.features.heuristic import heuristic_score
-        from core.ranking import check_model_features, load_model
+        from core.ranking import check_model_features, load_model, score_grasps
 
         if len(grasps) == 0:
             return grasps
@@ -184,7 +184,7 @@ class Services:
             model = load_model(path)
             self._loaded_models.put(ranker, model)
         check_model_features(model, grasps.feature_names)
-        return grasps.with_scores(model.decision_function(grasps.features))  # type: ignore[attr-defined]
+        return grasps.with_scores(score_grasps(model, grasps))  # columns by name (issue 11)
 
     # ------------------------------------------------------------------ planning
 

@@ -6,7 +6,9 @@ per packed or pile round, ``EvalConfig.objects_per_round``), then loops:
 1. plan on the current RGB-D capture and rank the candidates (a marked candidate,
    prefilter code != OK, never ranks above an unmarked one);
 2. execute the top-1 grasp, optionally off its pose by seeded execution noise
-   (``pose_noise``: RMS metres and degrees, drawn per attempt);
+   (``pose_noise``: RMS metres and degrees, drawn per attempt), optionally adjusted
+   just before it runs (``adjust``, seed 004: on the hand camera's near-field view, which
+   sees the noise, or on the scene's cloud, which does not; ``sim.hand_camera``);
 3. remove the object that was lifted (on ``success`` or ``wrong_object``), let the
    rest settle, and render the scene again.
 
@@ -45,7 +47,7 @@ RANKERS = ("heuristic", "random", "default")
 KINDS = ("single", "packed", "pile")
 CSV_FIELDS = (
     "round", "attempt", "scene", "key", "success", "reason", "sentence", "objects_left", "noise_mm", "noise_deg",
-    "plan_s", "sim_s",
+    "plan_s", "sim_s", "adjust_status", "adjust_mm",
 )
 NOT_ATTEMPTS = ("no_candidates", "no_attempt")  # rows that record why a round ran no grasp
 REMOVING = ("success", "wrong_object")  # reasons whose grasp took an object off the table
@@ -53,6 +55,8 @@ FELL_OFF_MARGIN = 0.05  # m below the table top: the object left the table
 DEFAULT_PLANNER = "edge_pairs"
 VGN_OBJECTS_PER_ROUND = 5  # VGN's clutter-removal rounds place 5 objects (packed and pile)
 GALLERY_LIMIT = 50  # failures kept in the gallery per run
+ADJUST_SEARCHES = ("none", "local", "global")  # seed 004's searches (sim.hand_camera)
+ADJUST_VIEWS = ("near", "head")
 
 
 @dataclass(frozen=True)
@@ -73,6 +77,10 @@ class EvalConfig:
             the shipped scenes keep.
         pose_noise: (position RMS m, angle RMS degrees) of the execution noise on each
             attempt's grasp pose, or None for none.
+        adjust: ``none``, or adjust each executed grasp first by the ``local`` or ``global``
+            search of seed 004.
+        adjust_view: the adjustment's view: ``near`` (the hand camera at the pregrasp)
+            or ``head`` (the scene's cloud).
         max_attempts: grasp attempts per round at most.
         max_consecutive_failures: a round stops after this many failures in a row (VGN: 2).
         settle_steps: steps the remaining objects settle after a removal (1 s).
@@ -89,6 +97,8 @@ class EvalConfig:
     planner: str = DEFAULT_PLANNER
     objects_per_round: int = VGN_OBJECTS_PER_ROUND
     pose_noise: tuple[float, float] | None = None
+    adjust: str = "none"
+    adjust_view: str = "near"
     max_attempts: int = 16
     max_consecutive_failures: int = 2
     settle_steps: int = 240
@@ -112,6 +122,10 @@ class EvalConfig:
                 f"EvalConfig.ranker: expected one of {RANKERS} or a model file, got {self.ranker!r}"
             )
         _check_planner(self.planner)
+        if self.adjust not in ADJUST_SEARCHES:
+            raise ValueError(f"EvalConfig.adjust: expected one of {ADJUST_SEARCHES}, got {self.adjust!r}")
+        if self.adjust_view not in ADJUST_VIEWS:
+            raise ValueError(f"EvalConfig.adjust_view: expected one of {ADJUST_VIEWS}, got {self.adjust_view!r}")
         if self.pose_noise is not None:
             from sim.perturb import check_pose_noise
 
@@ -129,12 +143,14 @@ class EvalConfig:
 
     @property
     def stem(self) -> str:
-        """The run's file name stem: ``<kind>_<ranker>_<mode>``, then planner and noise if set."""
+        """The run's file name stem: ``<kind>_<ranker>_<mode>``, then planner, noise and adjustment if set."""
         parts = [self.kind, self.label, self.mode]
         if self.planner != DEFAULT_PLANNER:
             parts.append(self.planner)
         if self.pose_noise is not None:
             parts.append(f"noise{1000 * self.pose_noise[0]:g}mm{self.pose_noise[1]:g}deg")
+        if self.adjust != "none":
+            parts.append(f"adjust_{self.adjust}_{self.adjust_view}")
         return "_".join(parts)
 
 
@@ -183,7 +199,9 @@ def rank_order(
     elif model is None:
         scores = np.asarray(grasps.scores, dtype=np.float64)
     else:
-        scores = np.asarray(model.decision_function(grasps.features), dtype=np.float64)
+        from core.ranking import score_grasps
+
+        scores = score_grasps(model, grasps)  # the model's columns by name (issue 11)
     scores = np.where(np.isnan(scores), -np.inf, scores)
     ok = np.asarray(grasps.prefilter) == Prefilter.OK
     return np.lexsort((np.asarray(grasps.keys), -scores, ~ok)).astype(np.intp)
@@ -197,19 +215,24 @@ def scene_config(config: EvalConfig) -> Any:
     return SceneGenConfig(kind=config.kind, packed_count=count, pile_count=count)
 
 
+def execution_error(config: EvalConfig, round_index: int, attempt: int) -> npt.NDArray[np.float64]:
+    """(4, 4) attempt ``attempt`` of round ``round_index``'s seeded execution noise, in the
+    grasp frame (the identity when ``config.pose_noise`` is None)."""
+    if config.pose_noise is None:
+        return np.eye(4)
+    from sim.perturb import PerturbationConfig, attempt_seed, sample_perturbation
+
+    noise = PerturbationConfig.pose_only(*config.pose_noise)
+    rng = np.random.default_rng(attempt_seed(config.seed, round_index, attempt))
+    return sample_perturbation(rng, noise).T_grasp_perturbed
+
+
 def executed_pose(
     config: EvalConfig, round_index: int, attempt: int, T_world_grasp: npt.ArrayLike
 ) -> npt.NDArray[np.float64]:
     """(4, 4) the pose attempt ``attempt`` of round ``round_index`` executes: the grasp,
     moved by that attempt's seeded execution noise when ``config.pose_noise`` is set."""
-    T_world_grasp = np.asarray(T_world_grasp, dtype=np.float64)
-    if config.pose_noise is None:
-        return T_world_grasp.copy()
-    from sim.perturb import PerturbationConfig, attempt_seed, sample_perturbation
-
-    noise = PerturbationConfig.pose_only(*config.pose_noise)
-    rng = np.random.default_rng(attempt_seed(config.seed, round_index, attempt))
-    return sample_perturbation(rng, noise).apply(T_world_grasp)
+    return np.asarray(T_world_grasp, dtype=np.float64) @ execution_error(config, round_index, attempt)
 
 
 def _offset(T_a: npt.NDArray[np.float64], T_b: npt.NDArray[np.float64]) -> tuple[float, float]:
@@ -317,16 +340,26 @@ def run_round(config: EvalConfig, round_index: int) -> RoundResult:
             best = int(order[0])
             T_world_grasp = executed_pose(config, round_index, attempt, grasps.T_world_grasp[best])
             noise_mm, noise_deg = _offset(grasps.T_world_grasp[best], T_world_grasp)
+            width = float(grasps.width[best])
+            adjusted: dict[str, Any] = {"adjust_status": "", "adjust_mm": ""}
             started = time.perf_counter()
             with build_world(scene) as world:
-                outcome = execute_grasp(world, T_world_grasp, float(grasps.width[best]), mode=config.mode, seed=config.seed)
+                if config.adjust != "none":
+                    from sim.hand_camera import adjusted_attempt
+
+                    T_world_grasp, width, summary = adjusted_attempt(
+                        world, grasps.T_world_grasp[best], width, execution_error(config, round_index, attempt),
+                        config.adjust, config.adjust_view, config.mode, seed=attempt,
+                    )
+                    adjusted = {"adjust_status": summary["status"], "adjust_mm": summary["shift_mm"]}
+                outcome = execute_grasp(world, T_world_grasp, width, mode=config.mode, seed=config.seed)
                 ids = [obj.id for obj in world.objects]
                 poses = dict(zip(ids, world.object_poses()))
             sim_s = time.perf_counter() - started
             rows.append(
                 {**row, "key": str(grasps.keys[best]), "success": outcome.success, "reason": outcome.reason,
                  "sentence": outcome.sentence(), "noise_mm": round(noise_mm, 6), "noise_deg": round(noise_deg, 6),
-                 "plan_s": plan_s, "sim_s": sim_s}
+                 "plan_s": plan_s, "sim_s": sim_s, **adjusted}
             )
             if not outcome.success and len(result.failed_scenes) < config.gallery_limit:
                 result.failed_scenes[attempt] = scene

@@ -77,10 +77,10 @@ def _default_note(model: str) -> str:
 
 def _model_scores(model_path: Path, grasps: Any) -> Any:
     """Scores of a saved ranker; its feature names must be the grasps' (else a one-line error)."""
-    from core.ranking import load_model
+    from core.ranking import load_model, score_grasps
 
     model = load_model(model_path, feature_names=grasps.feature_names)
-    return model.decision_function(grasps.features)
+    return score_grasps(model, grasps)  # the model's columns by name (issue 11)
 
 
 def plan_json(scene_name: str, grasps: Any, top: int) -> dict[str, Any]:
