@@ -44,6 +44,27 @@ class RankerMixin:
         """
         return mean_ndcg_at_k(y, self.decision_function(X), groups, k=self.k)
 
+    def score_named(self, features: npt.ArrayLike, feature_names: Sequence[str]) -> npt.NDArray[np.float64]:
+        """Scores of candidates whose columns are named: the model's columns are taken by name.
+
+        A model trained on the ``thesis`` set therefore scores a ``GraspSet`` that also
+        carries the clearance columns, in any column order.
+
+        Args:
+            features: (N, F) raw features.
+            feature_names: (F,) their names; must include every name the model was fitted on.
+        Returns:
+            (N,) float scores, higher is better.
+        Raises:
+            ModelFeatureMismatchError: a column the model needs is missing.
+        """
+        check_is_fitted(self, "feature_names_in_")
+        columns = model_columns(self, feature_names)
+        X = np.asarray(features)
+        if X.ndim != 2 or X.shape[1] != len(feature_names):
+            raise ValueError(f"features: expected shape (N, {len(feature_names)}), got {X.shape}")
+        return np.asarray(self.decision_function(X[:, columns].astype(np.float64)), dtype=np.float64)
+
     def _store_names(self, n_features: int, feature_names: Sequence[str] | None) -> None:
         self.n_features_in_ = n_features
         names = check_feature_names(feature_names, n_features)
@@ -66,6 +87,52 @@ class RankerMixin:
             "fit_seconds": round(seconds, 6),
             **extra,
         }
+
+
+def model_columns(model: Any, feature_names: Sequence[str], source: str = "model") -> npt.NDArray[np.intp]:
+    """(F_model,) indices of the model's feature names in ``feature_names``, in the model's order.
+
+    Raises:
+        ModelFeatureMismatchError: naming the model's first column the data lacks.
+    """
+    from core.ranking.errors import ModelFeatureMismatchError
+
+    expected = [str(n) for n in getattr(model, "feature_names_in_", [])]
+    position = {str(name): k for k, name in enumerate(feature_names)}
+    missing = [name for name in expected if name not in position]
+    if missing or not expected:
+        raise ModelFeatureMismatchError(expected, [str(n) for n in feature_names], source, missing=missing)
+    return np.array([position[name] for name in expected], dtype=np.intp)
+
+
+def fit_feature_set(
+    model: Any,
+    features: npt.ArrayLike,
+    y: npt.ArrayLike,
+    groups: npt.ArrayLike,
+    feature_names: Sequence[str],
+    feature_set: str,
+) -> Any:
+    """Fit ``model`` on one feature set's columns (taken by name) and record the set.
+
+    Args:
+        model: an unfitted ranker (``NDCGRankSVM``, ``PairwiseRankSVM``, ...).
+        features: (N, F) raw features named ``feature_names``.
+        y: (N,) labels in {0, 1, 2}.
+        groups: (N,) scene id per row.
+        feature_names: (F,) the columns' names, a superset of the set's.
+        feature_set: a name of ``core.features.FEATURE_SETS``.
+    Returns:
+        the fitted model, with ``feature_set_`` set (saved by ``save_model``).
+    """
+    from core.features.registry import feature_columns, feature_set_names
+
+    names = feature_set_names(feature_set)
+    columns = feature_columns(feature_names, feature_set)
+    X = np.asarray(features, dtype=np.float64)[:, columns]
+    model.fit(X, y, groups, feature_names=list(names))
+    model.feature_set_ = feature_set
+    return model
 
 
 class LinearRanker(RankerMixin, BaseEstimator):

@@ -10,12 +10,20 @@ The file holds everything needed to score new candidates, and to refuse the wron
       "library_version": "0.1.0",
       "k": 10, "C": 10.0,
       "params": {"C": 10.0, "k": 10, "tol": 0.001, ...},
+      "feature_set": "thesis",
       "feature_names": ["angle_depth_sobel_c1_peak1", ...],
       "scaler": {"mean": [...], "scale": [...]},
       "weights": [...],
       "thresholds": [...],
       "training_summary": {"n_samples": 5000, "n_groups": 20, ...}
     }
+
+``feature_set`` names the set of ``core.features.FEATURE_SETS`` the model was trained on
+(``thesis``: the 42; ``thesis+clearance``: the 42 and the clearance extension); it is
+written when the names are a known set, and a file without it (written before issue 11)
+loads with the set its names are, ``thesis`` for every shipped model. A loaded model
+scores any data that has its columns, taken by name (:func:`score_grasps`), so a
+``thesis`` model scores a plan that also carries the clearance columns.
 
 ``weights`` and ``scaler`` apply to linear rankers (``thresholds`` only to the pointwise
 one); the heuristic ranker stores only its names. Floats are written with Python's
@@ -35,7 +43,8 @@ from typing import Any
 
 import numpy as np
 
-from core.ranking.base import RankerMixin
+from core.features.registry import FEATURE_SETS, feature_set_of
+from core.ranking.base import RankerMixin, model_columns
 from core.ranking.errors import ModelFeatureMismatchError, ModelFormatError
 from core.ranking.heuristic import HeuristicRanker
 from core.ranking.ndcg_svm import NDCGRankSVM
@@ -111,6 +120,11 @@ def model_to_dict(model: RankerMixin, feature_names: Sequence[str] | None = None
     if len(names) != model.n_features_in_:
         raise ValueError(f"feature_names: {len(names)} names for {model.n_features_in_} features")
     params = model.get_params()
+    feature_set = getattr(model, "feature_set_", None) or feature_set_of(names)
+    if feature_set is not None and tuple(names) != FEATURE_SETS.get(feature_set):
+        raise ValueError(
+            f"feature_set_: the model's {len(names)} feature names are not the {feature_set!r} set"
+        )
     document: dict[str, Any] = {
         "format": MODEL_FORMAT,
         "ranker": kind,
@@ -118,8 +132,10 @@ def model_to_dict(model: RankerMixin, feature_names: Sequence[str] | None = None
         "k": int(model.k),
         "C": float(params["C"]) if "C" in params else None,
         "params": jsonable(params),
-        "feature_names": names,
     }
+    if feature_set is not None:
+        document["feature_set"] = feature_set
+    document["feature_names"] = names
     if kind in LINEAR_KINDS:
         document["scaler"] = {
             "mean": jsonable(model.scaler_mean_),
@@ -189,6 +205,15 @@ def model_from_dict(document: Mapping[str, Any], source: str = "model") -> Ranke
         raise ModelFormatError(source, "feature_names", "expected a non-empty list of strings")
     if len(set(names)) != len(names):
         raise ModelFormatError(source, "feature_names", "names must be unique")
+    feature_set = document.get("feature_set")
+    if feature_set is None:
+        feature_set = feature_set_of(names)  # files before issue 11: "thesis" for the 42
+    elif feature_set not in FEATURE_SETS:
+        raise ModelFormatError(source, "feature_set", f"expected one of {sorted(FEATURE_SETS)}, got {feature_set!r}")
+    elif tuple(names) != FEATURE_SETS[feature_set]:
+        raise ModelFormatError(
+            source, "feature_names", f"expected the {len(FEATURE_SETS[feature_set])} names of {feature_set!r}"
+        )
     params = document.get("params")
     if not isinstance(params, Mapping):
         raise ModelFormatError(source, "params", "expected an object")
@@ -210,17 +235,34 @@ def model_from_dict(document: Mapping[str, Any], source: str = "model") -> Ranke
     summary = document.get("training_summary", {})
     model.training_summary_ = dict(summary) if isinstance(summary, Mapping) else {}
     model.library_version_ = str(document.get("library_version", FALLBACK_VERSION))
+    model.feature_set_ = feature_set
     return model
 
 
 def check_model_features(
     model: RankerMixin, feature_names: Sequence[str], source: str = "model"
 ) -> None:
-    """Raise ModelFeatureMismatchError unless the model's feature names equal ``feature_names``."""
-    expected = [str(n) for n in getattr(model, "feature_names_in_", [])]
-    given = [str(n) for n in feature_names]
-    if expected != given:
-        raise ModelFeatureMismatchError(expected, given, source)
+    """Raise ModelFeatureMismatchError unless every feature of the model is in ``feature_names``.
+
+    Columns are taken by name when scoring (:func:`score_grasps`), so extra columns (the
+    clearance set beside a ``thesis`` model) and another order are fine.
+    """
+    model_columns(model, feature_names, source)
+
+
+def score_grasps(model: RankerMixin, grasps: Any) -> np.ndarray:
+    """(N,) float64 scores of a fitted model on a ``GraspSet``, the model's columns taken by name.
+
+    Args:
+        model: a fitted (or loaded) ranker.
+        grasps: any record with ``features (N, F)`` and ``feature_names (F,)``.
+    Raises:
+        ModelFeatureMismatchError: a column the model needs is missing.
+    """
+    if len(grasps.features) == 0:
+        model_columns(model, grasps.feature_names)
+        return np.zeros(0, dtype=np.float64)
+    return model.score_named(grasps.features, grasps.feature_names)
 
 
 def load_model(path: str | Path, feature_names: Sequence[str] | None = None) -> RankerMixin:
@@ -228,8 +270,9 @@ def load_model(path: str | Path, feature_names: Sequence[str] | None = None) -> 
 
     Args:
         path: the ``.json`` file.
-        feature_names: (F,) the names of the data the model will score; if given and they
-            differ from the model's (names or order), ModelFeatureMismatchError is raised.
+        feature_names: (F,) the names of the data the model will score; if given and one of
+            the model's names is missing from them, ModelFeatureMismatchError is raised
+            (extra columns and another order are fine: scoring takes columns by name).
     Returns:
         the fitted ranker.
     """
