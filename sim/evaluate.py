@@ -70,8 +70,8 @@ class EvalConfig:
         ranker: ``heuristic`` (the planner's score), ``random``, ``default`` (the
             shipped model) or a path to a saved model JSON.
         mode: ``arm`` or ``floating``.
-        planner: registry name of the planner (``core.planners.get_planner``); its
-            grasps must be two-finger.
+        planner: registry name of the planner (``core.planners.get_planner``); each
+            grasp runs on its kind's hand (suction and three fingers: floating only).
         objects_per_round: objects placed in a packed or pile round (VGN: 5); a
             single round has one. Overrides the generator's ranges (3-6, 4-8), which
             the shipped scenes keep.
@@ -121,7 +121,7 @@ class EvalConfig:
             raise ValueError(
                 f"EvalConfig.ranker: expected one of {RANKERS} or a model file, got {self.ranker!r}"
             )
-        _check_planner(self.planner)
+        _check_planner(self.planner, self.mode)
         if self.adjust not in ADJUST_SEARCHES:
             raise ValueError(f"EvalConfig.adjust: expected one of {ADJUST_SEARCHES}, got {self.adjust!r}")
         if self.adjust_view not in ADJUST_VIEWS:
@@ -154,16 +154,18 @@ class EvalConfig:
         return "_".join(parts)
 
 
-def _check_planner(name: str) -> None:
-    """ValueError unless ``name`` is a registered two-finger planner."""
+def _check_planner(name: str, mode: str) -> None:
+    """ValueError unless ``name`` is a registered planner whose grasps run in ``mode``
+    (suction and three-finger hands, and GPA's mixed sets, run floating only)."""
     from core.planners import planner_entries
 
     entries = {entry.name: entry for entry in planner_entries()}
     if name not in entries:
         raise ValueError(f"EvalConfig.planner: unknown planner {name!r}; expected one of {sorted(entries)}")
-    if entries[name].kind != "two_finger":
+    if entries[name].kind != "two_finger" and mode != "floating":
         raise ValueError(
-            f"EvalConfig.planner: {name!r} makes {entries[name].kind} grasps; the simulator runs two-finger grasps"
+            f"EvalConfig.planner: {name!r} makes {entries[name].kind} grasps, which run floating only; "
+            "use --mode floating"
         )
 
 
@@ -308,8 +310,9 @@ def _load_ranker(config: EvalConfig, feature_names: tuple[str, ...]) -> Any | No
 def run_round(config: EvalConfig, round_index: int) -> RoundResult:
     """All attempts of one round, as CSV-ready rows, with the scenes of its failed attempts."""
     from core.planners import get_planner
+    from core.planners.gpa import candidate_kinds
     from sim.bullet import stdout_to_stderr
-    from sim.execute import execute_grasp
+    from sim.execute_kinds import execute_candidate
     from sim.scenegen import generate_scene
     from sim.world import build_world
 
@@ -352,7 +355,8 @@ def run_round(config: EvalConfig, round_index: int) -> RoundResult:
                         config.adjust, config.adjust_view, config.mode, seed=attempt,
                     )
                     adjusted = {"adjust_status": summary["status"], "adjust_mm": summary["shift_mm"]}
-                outcome = execute_grasp(world, T_world_grasp, width, mode=config.mode, seed=config.seed)
+                kind = str(candidate_kinds(grasps)[best])  # GPA sets mix suction, three and two fingers
+                outcome = execute_candidate(world, kind, T_world_grasp, width, mode=config.mode, seed=config.seed)
                 ids = [obj.id for obj in world.objects]
                 poses = dict(zip(ids, world.object_poses()))
             sim_s = time.perf_counter() - started

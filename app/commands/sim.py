@@ -196,7 +196,7 @@ def eval_(
         seed: base seed; the same seed gives the same numbers on any backend.
         ranker: heuristic, random, default (the shipped model) or a model JSON path.
         mode: arm or floating.
-        planner: the planner, by registry name (two-finger planners only).
+        planner: the planner, by registry name (suction, three-finger and GPA planners: --mode floating).
         objects: objects per packed or pile round (VGN: 5; single rounds have one).
         pose_noise: execution noise M,DEG, RMS metres and degrees on each executed grasp pose, seeded per attempt (0.003,3 = 3 mm, 3 deg).
         workers: local worker processes.

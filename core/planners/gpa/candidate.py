@@ -112,7 +112,7 @@ def _empty_fields(planner: str, kind: str) -> dict:
 
 def candidate_kinds(grasps: GraspSet) -> npt.NDArray[np.str_]:
     """(N,) gripper kind of each candidate: from the ``mode`` column for GPA sets, else ``grasps.kind``."""
-    if "mode" in grasps.feature_names and len(grasps):
+    if tuple(grasps.feature_names) == METRIC_NAMES and len(grasps):
         codes = grasps.features[:, grasps.feature_names.index("mode")]
         return np.array([MODE_KINDS[MODES[int(c)]] for c in codes])
     return np.full(len(grasps), grasps.kind)
