@@ -163,7 +163,7 @@ class SetAdvance(Intent):
 
 @dataclass(frozen=True)
 class Train(Intent):
-    pass
+    save: object = "best held-out"  # the "Save" dropdown's value: a ranker, or the best held-out
 
 
 # ---------------------------------------------------------------- who is labeling (view)

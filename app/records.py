@@ -140,9 +140,17 @@ class TrainRow:
     fit_seconds: float
 
 
+TRAIN_SAVE_BEST = "best held-out"  # the Train button's default pick (core.ranking.selection.select_ranker's)
+TRAIN_SAVE_OPTIONS = (TRAIN_SAVE_BEST, "ndcg", "pairwise", "pointwise", "heuristic")  # + ALL_RANKERS
+
+
 @dataclass(frozen=True)
 class TrainReport:
-    """What training on the store gives: the table, the saved model and its name."""
+    """What training on the store gives: the table, the saved model and its name.
+
+    The browser's view of ``core.ranking.selection.TrainReport`` (the routine `grasplab
+    train` prints): the same rows, note and choice, plus the name the model is offered under.
+    """
 
     rows: tuple[TrainRow, ...]
     cross_validated: bool
@@ -150,4 +158,7 @@ class TrainReport:
     model_name: str  # the name it is offered under
     n_scenes: int
     n_candidates: int
+    note: str = ""  # one line: held-out figures, or training fit only and why
+    best: str | None = None  # the best held-out row (None without cross-validation)
+    picked: bool = False  # the user chose ``selected`` (else the default rule did)
 

@@ -11,7 +11,7 @@ import viser
 
 from app import intents
 from app.markup import md_text
-from app.records import TrainReport
+from app.records import TRAIN_SAVE_BEST, TRAIN_SAVE_OPTIONS, TrainReport
 from app.state import ADVANCE_MODES, ClientState
 from app.widgets import Dispatch, on_press, on_value, show
 
@@ -81,18 +81,25 @@ def restore_labeler_html() -> str:
 
 
 def train_markdown(report: TrainReport) -> str:
-    """The Train button's table."""
+    """The Train button's table: the same note, rows and choice as `grasplab train` prints."""
     kind = "leave-one-scene-out" if report.cross_validated else "on the training labels (fewer than 3 scenes)"
+    if report.picked:
+        why = "your pick" + ("" if report.best is None else f"; the best held-out is {md_text(report.best)}")
+    elif report.best is not None:
+        why = "the best held-out"
+    else:
+        why = "the default: no held-out figures to choose by"
     lines = [
         f"**{report.n_candidates:,} labeled candidates in {report.n_scenes} scenes**, NDCG@10 {kind}; "
-        f"saved **{md_text(report.selected)}** as `{report.model_name}`",
-        "",
-        "| ranker | NDCG@10 | ± | top-1 | fit s |",
-        "|---|---|---|---|---|",
+        f"saved **{md_text(report.selected)}** ({why}) as `{md_text(report.model_name)}`",
     ]
+    if report.note:
+        lines += ["", md_text(report.note)]
+    lines += ["", "| ranker | NDCG@10 | ± | top-1 | fit s |", "|---|---|---|---|---|"]
     for row in report.rows:
+        mark = " ★" if row.ranker == report.selected else ""
         lines.append(
-            f"| {md_text(row.ranker)} | {row.ndcg_mean:.3f} | {row.ndcg_std:.3f} | {row.top1_precision:.2f} "
+            f"| {md_text(row.ranker)}{mark} | {row.ndcg_mean:.3f} | {row.ndcg_std:.3f} | {row.top1_precision:.2f} "
             f"| {row.fit_seconds:.2f} |"
         )
     return "\n".join(lines)
@@ -135,6 +142,10 @@ class LabelingPanel:
             gui_counts = gui.add_markdown("")
             gui_prelabel = gui.add_button("Mark prefiltered as bad", hint="auto 0 labels for the prefilter's rejects")
         with gui.add_folder("Training", expand_by_default=False):
+            gui_train_save = gui.add_dropdown(
+                "Save", TRAIN_SAVE_OPTIONS, initial_value=TRAIN_SAVE_BEST,
+                hint="Which ranker Train saves: the best held-out (leave-one-scene-out) or one you pick",
+            )
             gui_train = gui.add_button("Train", hint="Train the rankers on every label in the store")
             gui_train_progress = gui.add_progress_bar(0.0, visible=False)
             gui_train_table = gui.add_markdown("")
@@ -153,7 +164,7 @@ class LabelingPanel:
         on_press(buttons["Undo"], dispatch, lambda: intents.Undo())
         on_press(buttons["Redo"], dispatch, lambda: intents.Redo())
         on_press(gui_prelabel, dispatch, lambda: intents.Prelabel())
-        on_press(gui_train, dispatch, lambda: intents.Train())
+        on_press(gui_train, dispatch, lambda: intents.Train(gui_train_save.value))
         on_value(gui_advance, dispatch, lambda v: intents.SetAdvance(v))
         on_value(gui_present, dispatch, lambda v: intents.SetPresent(v))
         on_value(gui_follow, dispatch, lambda v: intents.SetFollow(v))
