@@ -141,7 +141,7 @@ class TrainRow:
 
 
 TRAIN_SAVE_BEST = "best held-out"  # the Train button's default pick (core.ranking.selection.select_ranker's)
-TRAIN_SAVE_OPTIONS = (TRAIN_SAVE_BEST, "ndcg", "pairwise", "pointwise", "heuristic")  # + ALL_RANKERS
+TRAIN_SAVE_OPTIONS = (TRAIN_SAVE_BEST, "ndcg", "pairwise", "pointwise", "heuristic")  # then selection.ALL_RANKERS
 
 
 @dataclass(frozen=True)

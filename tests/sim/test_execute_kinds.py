@@ -84,3 +84,16 @@ def test_trials_are_deterministic(box_world) -> None:
     a = execute_candidate(box_world, "suction", top_down_grasp(0.0, 0.0, BOX), 0.02, record=True)
     b = execute_candidate(box_world, "suction", top_down_grasp(0.0, 0.0, BOX), 0.02, record=True)
     assert a.to_dict() == b.to_dict() and a.trace.allclose(b.trace)
+
+
+def test_eval_runs_each_gpa_grasp_on_its_own_hand() -> None:
+    from sim.evaluate import EvalConfig, run_round
+
+    with pytest.raises(ValueError, match="floating only"):
+        EvalConfig(kind="single", planner="suction", mode="arm")
+    EvalConfig(kind="single", planner="bbox", mode="arm")  # two fingers run on the arm
+    config = EvalConfig(kind="single", rounds=1, planner="suction", mode="floating", max_attempts=1)
+    rows = run_round(config, 0).rows
+    assert len(rows) == 1 and rows[0]["key"].startswith("sc:")
+    # the cup lifts the single object of round 0 (the Panda would close on the cup's 2 cm "width")
+    assert rows[0]["success"] and rows[0]["reason"] == "success", rows[0]
