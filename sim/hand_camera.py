@@ -219,3 +219,51 @@ def adjust_before_run(
         )
     summary = {key: value for key, value in result.to_dict().items() if key not in ("path", "T_initial")}
     return result.T_adjusted, float(result.width), {"view": view, "search": search, **summary}
+
+
+def adjusted_attempt(
+    world: World,
+    T_planned: npt.ArrayLike,
+    width: float,
+    T_grasp_error: npt.ArrayLike | None,
+    search: str,
+    view: str = "near",
+    mode: str = "floating",
+    seed: int = 0,
+    camera: HandCameraConfig | None = None,
+) -> tuple[npt.NDArray[np.float64], float, dict[str, object]]:
+    """The pose an attempt runs when the grasp is adjusted and the execution errs by ``T_grasp_error``.
+
+    - ``near``: the hand goes to the planned pose with the error in it, looks from its
+      pregrasp there, and runs the adjustment found on that view (seed 004: the near-field
+      view sees the object where it is relative to the hand, so it can undo the error);
+    - ``head``: the adjustment on the scene's cloud moves the planned pose, then the
+      execution error applies to the adjusted one (the head camera cannot see the error).
+
+    Args:
+        world: the sim world of the scene.
+        T_planned: (4, 4) the planned grasp.
+        width: its opening, m.
+        T_grasp_error: (4, 4) the execution error in the grasp frame (``Perturbation.T_grasp_perturbed``),
+            or None for none.
+        search: ``local`` or ``global``.
+        view: ``near`` or ``head``.
+        mode: the robot of the trial.
+        seed: seed of the near-field view's noise.
+        camera: the hand camera (near view only).
+
+    Returns:
+        (the pose to run, its opening, the summary of :func:`adjust_before_run`, with
+        ``shift_mm``: how far the adjustment moved the grasp).
+    """
+    T_planned = np.asarray(T_planned, dtype=np.float64)
+    T_error = np.eye(4) if T_grasp_error is None else np.asarray(T_grasp_error, dtype=np.float64)
+    if view == "near":
+        T_start = T_planned @ T_error
+        T_run, width_run, summary = adjust_before_run(world, T_start, width, search, view, mode, seed, camera)
+    else:
+        T_start = T_planned
+        T_adjusted, width_run, summary = adjust_before_run(world, T_planned, width, search, view, mode, seed, camera)
+        T_run = T_adjusted @ T_error
+    summary["shift_mm"] = round(1000.0 * float(np.linalg.norm(np.asarray(summary["T_adjusted"])[:3, 3] - T_start[:3, 3])), 3)
+    return T_run, width_run, summary

@@ -176,6 +176,8 @@ def eval_(
     planner: str = "edge_pairs",
     objects: int = 5,
     pose_noise: str | None = None,
+    adjust: Literal["none", "local", "global"] = "none",
+    adjust_view: Literal["near", "head"] = "near",
     workers: int = 1,
     ray: str | None = None,
     max_attempts: int = 16,
@@ -199,6 +201,8 @@ def eval_(
         planner: the planner, by registry name (suction, three-finger and GPA planners: --mode floating).
         objects: objects per packed or pile round (VGN: 5; single rounds have one).
         pose_noise: execution noise M,DEG, RMS metres and degrees on each executed grasp pose, seeded per attempt (0.003,3 = 3 mm, 3 deg).
+        adjust: adjust each executed grasp first (seed 004): local (the pose and two 45° turns) or global (a grid).
+        adjust_view: adjust on the near-field view of a camera on the hand (it sees the execution noise) or on the scene's cloud.
         workers: local worker processes.
         ray: a Ray cluster address (or auto / local) to run rounds on instead of local workers.
         max_attempts: grasp attempts per round at most.
@@ -218,7 +222,7 @@ def eval_(
     try:
         config = EvalConfig(
             kind=kind, rounds=rounds, seed=seed, ranker=ranker, mode=mode, planner=planner,
-            objects_per_round=objects, pose_noise=noise, workers=workers, max_attempts=max_attempts,
+            objects_per_round=objects, pose_noise=noise, adjust=adjust, adjust_view=adjust_view, workers=workers, max_attempts=max_attempts,
             gallery_limit=gallery_limit, ray_address=ray,
         )
     except ValueError as exc:
