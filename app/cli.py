@@ -31,6 +31,7 @@ COMMANDS: CommandTable = {
     "simlabel": "sim:simlabel",
     "eval": "sim:eval_",
     "train": "train:train",
+    "cnn": {"generate": "cnn:generate", "stats": "cnn:stats", "train": "cnn:train", "evaluate": "cnn:evaluate", "export": "cnn:export"},
 }
 
 EXIT_USAGE = 2  # user mistakes: bad scene, bad argument

@@ -74,3 +74,13 @@ register_planner(
     CentrePointPlanner.kind,
     key_prefix=CentrePointPlanner.key_prefix,
 )
+
+
+# CNN grasp rectangles (seed 002); the factory imports the planner (and, on plan, torch) lazily.
+def _cnn_planner(**options):
+    from core.cnn.planner import CnnPlanner
+
+    return CnnPlanner(**options)
+
+
+register_planner("cnn", _cnn_planner, "CNN grasp rectangles on the RG-D image (seed 002)", "two_finger", key_prefix="cnn")
