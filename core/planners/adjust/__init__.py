@@ -23,7 +23,15 @@ from core.planners.adjust.config import (
 from core.planners.adjust.cost import PoseCosts, evaluate_poses
 from core.planners.adjust.gripper_model import BOX_NAMES, GripperBoxModel, box_model
 from core.planners.adjust.search import AdjustmentResult, adjust_grasp, adjust_on_cloud, start_poses
-from core.planners.adjust.stage import AdjustStage, adjust_global, adjust_local
+from core.planners.adjust.stage import (
+    TERM_FEATURES,
+    TERM_UNITS,
+    AdjustStage,
+    adjust_global,
+    adjust_local,
+    term_columns,
+    with_term_features,
+)
 
 __all__ = [
     "BOX_NAMES",
@@ -31,6 +39,8 @@ __all__ = [
     "COST_TERM_MEANINGS",
     "SEARCH_MODES",
     "SEED_WEIGHTS",
+    "TERM_FEATURES",
+    "TERM_UNITS",
     "AdjustConfig",
     "AdjustStage",
     "AdjustmentResult",
@@ -47,4 +57,6 @@ __all__ = [
     "evaluate_poses",
     "prepare_cloud",
     "start_poses",
+    "term_columns",
+    "with_term_features",
 ]

@@ -16,12 +16,22 @@ import numpy.typing as npt
 
 from core.grasps import GraspSet, GripperSpec
 from core.planners.adjust.cloud import EmptyCloudError, prepare_cloud
-from core.planners.adjust.config import AdjustConfig
+from core.planners.adjust.config import COST_TERMS, AdjustConfig
 from core.planners.adjust.gripper_model import box_model
 from core.planners.adjust.search import AdjustmentResult, adjust_grasp, adjust_on_cloud
 from core.scene import Scene
 
 DEFAULT_LIMIT = 10  # candidates adjusted per set (the best by score); the rest are kept as they are
+# The adjustment as named, colourable metrics: each term at the adjusted pose, both costs,
+# and how far the grasp moved (NaN for candidates that were not adjusted).
+TERM_FEATURES: tuple[str, ...] = (
+    *(f"adjust_{name}" for name in COST_TERMS), "adjust_cost_before", "adjust_cost_after", "adjust_shift_mm",
+)
+TERM_UNITS: dict[str, str] = {
+    "adjust_point_cost": "count^0.25", "adjust_normals": "", "adjust_symmetry": "count",
+    "adjust_centroid_error": "m", "adjust_collision_count": "count", "adjust_translation_cost": "m²",
+    "adjust_rotation_cost": "", "adjust_cost_before": "", "adjust_cost_after": "", "adjust_shift_mm": "mm",
+}
 
 
 def contacts_of(T_world_grasp: npt.NDArray[np.float64], width: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
@@ -48,6 +58,28 @@ def with_poses(grasps: GraspSet, index: npt.ArrayLike, poses: npt.ArrayLike, wid
         feature_names=grasps.feature_names, quality=grasps.quality, scores=grasps.scores,
         prefilter=grasps.prefilter,
     )
+
+
+def term_columns(keys: npt.ArrayLike, results: dict[str, AdjustmentResult]) -> npt.NDArray[np.float64]:
+    """(N, 10) the ``TERM_FEATURES`` of each key (NaN rows for keys without a result; an
+    infinite cost, a pose below the table, is NaN too)."""
+    keys = np.asarray(keys)
+    columns = np.full((keys.shape[0], len(TERM_FEATURES)), np.nan)
+    for row, key in enumerate(keys):
+        result = results.get(str(key))
+        if result is None:
+            continue
+        shift = 1000.0 * float(np.linalg.norm(result.T_adjusted[:3, 3] - result.T_initial[:3, 3]))
+        columns[row] = [*result.terms_after, result.cost_before, result.cost_after, shift]
+    columns[~np.isfinite(columns)] = np.nan
+    return columns
+
+
+def with_term_features(grasps: GraspSet, results: dict[str, AdjustmentResult]) -> GraspSet:
+    """A copy of ``grasps`` with the ``TERM_FEATURES`` columns appended (for colouring and tables;
+    the poses stay the planner's)."""
+    features = np.concatenate([grasps.features, term_columns(grasps.keys, results).astype(np.float32)], axis=1)
+    return replace(grasps, features=features, feature_names=(*grasps.feature_names, *TERM_FEATURES))
 
 
 class AdjustStage:

@@ -14,6 +14,8 @@ from core.grasps import GraspSet, GripperSpec
 from core.planners import get_stage, stage_entries
 from core.planners.adjust import (
     COST_TERMS,
+    TERM_FEATURES,
+    TERM_UNITS,
     AdjustConfig,
     AdjustStage,
     adjust_grasp,
@@ -22,6 +24,7 @@ from core.planners.adjust import (
     evaluate_poses,
     prepare_cloud,
     start_poses,
+    with_term_features,
 )
 from core.planners.adjust.cloud import PreparedCloud
 from core.planners.adjust.reference import reference_costs, reference_terms
@@ -297,6 +300,24 @@ def test_stage_is_registered_and_keeps_keys_order_and_scores():
         contacts = adjusted.contacts_world[i]
         assert np.allclose(contacts.mean(axis=0), adjusted.T_world_grasp[i][:3, 3])
         assert np.linalg.norm(contacts[1] - contacts[0]) == pytest.approx(adjusted.width[i])
+
+
+def test_each_term_is_a_named_column_of_the_adjusted_candidates():
+    scene = box_scene(0.05, width=320, height=240)
+    grasps = grasp_set([top_down(0.012, 0.0, 0.03, yaw=0.4), top_down(0.2, 0.2, 0.03)], [0.9, 0.1])
+    stage = AdjustStage("local", limit=1)
+    stage.apply(scene, grasps)
+    coloured = with_term_features(grasps, stage.results)
+    assert coloured.feature_names == ("f", *TERM_FEATURES)
+    assert TERM_FEATURES[:7] == tuple(f"adjust_{name}" for name in COST_TERMS) and set(TERM_UNITS) == set(TERM_FEATURES)
+    result = stage.results["edge:0,0:0,1"]
+    row = coloured.features[0, 1:]
+    assert np.allclose(row[:7], result.terms_after, rtol=1e-6)
+    assert row[7] == pytest.approx(result.cost_before, rel=1e-6) and row[8] == pytest.approx(result.cost_after, rel=1e-6)
+    shift = 1000 * np.linalg.norm(result.T_adjusted[:3, 3] - grasps.T_world_grasp[0][:3, 3])
+    assert row[9] == pytest.approx(shift, rel=1e-5) and shift > 0
+    assert np.isnan(coloured.features[1, 1:]).all()  # not adjusted (beyond the limit)
+    assert np.array_equal(coloured.T_world_grasp, grasps.T_world_grasp)  # poses stay the planner's
 
 
 def test_stage_refuses_suction_sets():
