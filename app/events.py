@@ -22,7 +22,7 @@ class Event:
 
 @dataclass(frozen=True)
 class LabelsChanged(Event):
-    scene: str
+    scene: str  # the scene's name in the label store (its identity's name)
 
 
 @dataclass(frozen=True)

@@ -8,11 +8,11 @@ Sessions call these; nothing here knows a GUI or a client. Results are typed rec
 from __future__ import annotations
 
 import dataclasses
-import hashlib
 import logging
 import threading
 from collections.abc import Callable
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import numpy.typing as npt
@@ -23,13 +23,17 @@ from app.records import Explanation, TrainReport, TrainRow
 from core.grasps import GraspSet
 from core.scene import Scene
 from core.scene_io import (
+    SceneIdentity,
     default_scene_name,
     load_any,
     resolve_scene,
-    scene_content_hash,
+    scene_identity,
     shipped_scene_names,
     static_scenes_dir,
 )
+
+if TYPE_CHECKING:
+    from core.ranking.selection import TrainReport as SelectionReport
 
 logger = logging.getLogger("grasplab.app")
 HEURISTIC = "heuristic"
@@ -55,6 +59,7 @@ class SceneCatalog:
         self.scenes_dir = scenes_dir
         self.start_scene = start_scene
         self._cache = LRU(cache_size)
+        self._identities = LRU(cache_size)
 
     def names(self) -> list[str]:
         """Catalogue names: the start scene, folders under scenes_dir, then the shipped scenes."""
@@ -89,12 +94,27 @@ class SceneCatalog:
             self._cache.put(name, scene)
         return scene  # type: ignore[return-value]
 
-    def identity(self, name: str) -> str:
-        """The content hash the label store records for a catalogue scene."""
-        path = self.path(name)
-        if path.is_dir():
-            return scene_content_hash(path)
-        return hashlib.sha256(path.read_bytes()).hexdigest()
+    def identity(self, name: str) -> SceneIdentity:
+        """Who a catalogue scene is in the label store (``core.scene_io.scene_identity``):
+        its scene.json name, its content hash and the folder or .npz it comes from."""
+        identity = self._identities.get(name)
+        if identity is None:
+            identity = scene_identity(self.load(name), path=self.path(name))
+            self._identities.put(name, identity)
+        return identity  # type: ignore[return-value]
+
+    def from_store_name(self, store_name: str) -> str | None:
+        """The catalogue name of a scene known to the store by ``store_name``, or None."""
+        names = self.names()
+        if store_name in names and self.identity(store_name).name == store_name:
+            return store_name
+        for name in names:
+            try:
+                if self.identity(name).name == store_name:
+                    return name
+            except ValueError:  # a broken scene of the catalogue is skipped
+                continue
+        return None
 
 
 def grasps_nbytes(grasps: object) -> int:
@@ -243,52 +263,64 @@ class Services:
 
     # ------------------------------------------------------------------ labels
 
-    def ensure_registered(self, name: str, grasps: GraspSet) -> None:
-        """Record the scene (with its content hash) and these candidates in the store, once.
+    def store_name(self, name: str) -> str:
+        """The name the label store knows a catalogue scene by (its identity's name)."""
+        return self.catalog.identity(name).name
+
+    def ensure_registered(self, name: str, grasps: GraspSet) -> str:
+        """Record the scene (its identity) and these candidates in the store, once; returns
+        the scene's store name.
 
         Called before the first write of a scene's labels: opening a scene writes nothing.
         """
+        identity = self.catalog.identity(name)
         if len(grasps) == 0:
-            return
-        marker = (name, f"{grasps.keys[0]}/{len(grasps)}")
+            return identity.name
+        marker = (identity.name, f"{grasps.keys[0]}/{len(grasps)}")
         with self._lock:
             if marker in self._registered:
-                return
-        self.store.register_scene(name, self.catalog.identity(name))
-        self.store.add_candidates(name, grasps.planner, grasps)
+                return identity.name
+        self.store.register_identity(identity)
+        self.store.add_candidates(identity.name, grasps.planner, grasps)
         with self._lock:
             self._registered.add(marker)
+        return identity.name
 
     def label_records(self, name: str | None) -> dict[str, tuple[int, str]]:
-        """Current labels of a scene: key -> (value, winning source)."""
-        if name is None or self.store.scene(name) is None:
+        """Current labels of a catalogue scene: key -> (value, winning source)."""
+        if name is None:
             return {}
-        return {key: (rec.value, rec.source) for key, rec in self.store.current_label_records(name).items()}
+        store_name = self.store_name(name)
+        if self.store.scene(store_name) is None:
+            return {}
+        return {key: (rec.value, rec.source) for key, rec in self.store.current_label_records(store_name).items()}
 
     def label_sources(self, name: str | None, key: str) -> dict[str, tuple[int, str]]:
         """A candidate's label per source: source -> (value, labeler)."""
-        if name is None or self.store.scene(name) is None:
+        if name is None:
             return {}
-        return {s: (r.value, r.labeler) for s, r in self.store.label_sources(name, key).items()}
+        store_name = self.store_name(name)
+        if self.store.scene(store_name) is None:
+            return {}
+        return {s: (r.value, r.labeler) for s, r in self.store.label_sources(store_name, key).items()}
 
     # ------------------------------------------------------------------ training
 
-    def train(self, progress: Callable[[float], None] | None = None) -> TrainReport:
-        """Train on every label in the store, save the model beside it and offer it."""
+    def train(self, progress: Callable[[float], None] | None = None, save: str | None = None) -> TrainReport:
+        """Train on every label in the store, save the model beside it and offer it.
+
+        The comparison and the choice are ``core.ranking.selection.select_ranker``'s, as
+        for `grasplab train STORE`: leave-one-scene-out from 3 labeled scenes on, else
+        training fit only; ``save`` is the ranker to save (None: the best held-out).
+        """
         from labeling.train import model_path_for, train_from_store
 
         result = train_from_store(
-            self.store, self.planner_config, self.catalog.roots(), model_path_for(self.config.db), progress=progress
+            self.store, self.planner_config, self.catalog.roots(), model_path_for(self.config.db),
+            progress=progress, save=save,
         )
         name = self.register_model(result.model_path)
-        rows = tuple(
-            TrainRow(r.ranker, float(r.ndcg_mean), float(r.ndcg_std), float(r.top1_precision), float(r.fit_seconds))
-            for r in result.rows
-        )
-        return TrainReport(
-            rows=rows, cross_validated=bool(result.cross_validated), selected=str(result.selected), model_name=name,
-            n_scenes=int(result.n_scenes), n_candidates=int(result.n_candidates),
-        )
+        return train_report_record(result.report, name, picked=save is not None)
 
     # ------------------------------------------------------------------ simulation
 
@@ -318,3 +350,16 @@ class Services:
         if self._backend is not None:
             self._backend.close()
         self.store.close()
+
+
+def train_report_record(report: SelectionReport, model_name: str, picked: bool) -> TrainReport:
+    """The typed record of a ``core.ranking.selection.TrainReport`` offered as ``model_name``."""
+    rows = tuple(
+        TrainRow(r.ranker, float(r.ndcg_mean), float(r.ndcg_std), float(r.top1_precision), float(r.fit_seconds))
+        for r in report.rows
+    )
+    return TrainReport(
+        rows=rows, cross_validated=bool(report.cross_validated), selected=str(report.chosen),
+        model_name=model_name, n_scenes=int(report.n_scenes), n_candidates=int(report.n_candidates),
+        note=str(report.note), best=None if report.best is None else str(report.best), picked=picked,
+    )

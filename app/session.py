@@ -22,6 +22,15 @@ import viser
 
 from app import intents as i
 from app import validate
+from app.adjust_view import (
+    ADJUST_MODES,
+    ADJUST_VIEWS,
+    VIEW_HAND,
+    AdjustedRun,
+    adjust_keys,
+    best_keys,
+    colour_set,
+)
 from app.config import ServeConfig
 from app.events import (
     Event,
@@ -33,6 +42,7 @@ from app.events import (
     ViewShared,
 )
 from app.intents import Intent
+from app.panels.adjust import AdjustPanel
 from app.panels.candidates import CandidatesLayer
 from app.panels.inspection import InspectionPanel
 from app.panels.inspector import InspectorPanel
@@ -40,6 +50,7 @@ from app.panels.labeling import LabelingPanel
 from app.panels.scene import ScenePanel
 from app.panels.sim import SimPanel
 from app.permissions import Permission, Refused, TokenGate, check_labeler_name, refusal
+from app.records import TRAIN_SAVE_BEST, TRAIN_SAVE_OPTIONS
 from app.services import Services
 from app.state import (
     ADVANCE_MODES,
@@ -66,6 +77,7 @@ from app.state import (
 from app.view_model import LABEL_FILTERS, FilterState, candidate_colors
 from core.errors import GraspLabError
 from core.grasps import GraspSet
+from core.planners.adjust import TERM_UNITS
 
 logger = logging.getLogger("grasplab.app")
 MAX_PENDING = 256  # intents queued per client; beyond this a flood is dropped
@@ -119,6 +131,8 @@ class Session:
         self.candidates = CandidatesLayer(client, self.dispatch)
         self.inspector = InspectorPanel(client)
         self.sim = SimPanel(client, self.dispatch)
+        self.adjust = AdjustPanel(client, self.dispatch)
+        self._adjust_generation = 0
         self.labeling.bind_hotkeys()
         self._worker = threading.Thread(target=self._run, name=f"grasplab-session-{client.client_id}", daemon=True)
 
@@ -226,6 +240,7 @@ class Session:
         self.inspection.render_key(selected_key(state))
         self._render_labeling()
         self.sim.render(state)
+        self.adjust.render(state)
 
     def _render_labeling(self) -> None:
         self.labeling.render(self.state, self._may(Permission.LABEL), self._may(Permission.TRAIN))
@@ -243,7 +258,7 @@ class Session:
         state = self.state
         if state.grasps is None:
             return
-        colors, legend = candidate_colors(state.grasps, state.labels, state.color_by, self.services.units)
+        colors, legend = candidate_colors(colour_set(state.grasps, state.adjusted), state.labels, state.color_by, self._units)
         self.candidates.set_colors(colors)
         self.client.flush()
         self.inspection.render_legend(legend)
@@ -390,6 +405,7 @@ class Session:
         self.inspection.progress(None)
         key, self.state.pending_key = self.state.pending_key, None
         self._show_grasps(grasps, key)
+        self._adjust()
 
     def _show_grasps(self, grasps: GraspSet, key: str | None) -> None:
         """Draw a (re)ranked run: rebuild the glyph node once, colour and filter it, select ``key``."""
@@ -405,7 +421,7 @@ class Session:
             state.filters = FilterState(state.filters.top_n, None, labels=state.filters.labels,
                                         hide_prefiltered=state.filters.hide_prefiltered)
         state.mask = compute_mask(state)
-        colors, legend = candidate_colors(grasps, state.labels, state.color_by, self.services.units)
+        colors, legend = candidate_colors(colour_set(grasps, state.adjusted), state.labels, state.color_by, self._units)
         self.candidates.show(grasps, colors, state.mask)
         self.inspection.render_options(state, feature_bounds(grasps, state.filters.range_feature))
         self.inspection.render_filters(state)
@@ -532,6 +548,7 @@ class Session:
             grasps, index, int(state.labels[index]), state.sources.get(key), explanation,
             self.services.label_sources(name, key),
         )
+        self._show_adjustment(key)
         self.client.flush()
         self._save_resume()
         if share:
@@ -557,10 +574,10 @@ class Session:
         if target is None:
             return
         scene, key, grasps = target
-        self.services.ensure_registered(scene, grasps)
         value = validate.integer(intent.value, 0, 2, "Label")
-        self.services.store.label(scene, key, value, self.state.labeler, "human", session=self.session_id)  # type: ignore[arg-type]
-        self._after_write(scene, advance=self.state.advance == "next unlabeled")
+        store_name = self.services.ensure_registered(scene, grasps)
+        self.services.store.label(store_name, key, value, self.state.labeler, "human", session=self.session_id)  # type: ignore[arg-type]
+        self._after_write(store_name, advance=self.state.advance == "next unlabeled")
 
     def on_clear_label(self, intent: i.ClearLabel) -> None:
         self.require(Permission.LABEL, "Clear")
@@ -568,9 +585,9 @@ class Session:
         if target is None:
             return
         scene, key, grasps = target
-        self.services.ensure_registered(scene, grasps)
-        self.services.store.clear(scene, key, self.state.labeler, "human", session=self.session_id)  # type: ignore[arg-type]
-        self._after_write(scene, advance=False)
+        store_name = self.services.ensure_registered(scene, grasps)
+        self.services.store.clear(store_name, key, self.state.labeler, "human", session=self.session_id)  # type: ignore[arg-type]
+        self._after_write(store_name, advance=False)
 
     def on_undo(self, intent: i.Undo) -> None:
         self.require(Permission.LABEL, "Undo")
@@ -584,20 +601,21 @@ class Session:
         scene = self.state.grasps_scene
         if scene is None:
             return
+        store_name = self.services.store_name(scene)
         event = None
-        if self.services.store.scene(scene) is not None:
-            event = operation(self.state.labeler, scene, session=self.session_id)
+        if self.services.store.scene(store_name) is not None:
+            event = operation(self.state.labeler, store_name, session=self.session_id)
         if event is None:
             self._notify(name, f"Nothing to {name.lower()}.", None, 3.0)
             return
-        self._after_write(scene, advance=False)
+        self._after_write(store_name, advance=False)
         index = index_of_key(self.state, event.key)
         if index is not None:
             self._select(index)
 
-    def _after_write(self, scene: str, advance: bool) -> None:
-        self.hub.publish(LabelsChanged(self.client_id, scene))
-        self._labels_changed(scene)
+    def _after_write(self, store_name: str, advance: bool) -> None:
+        self.hub.publish(LabelsChanged(self.client_id, store_name))
+        self._labels_changed(store_name)
         if advance:
             target = next_unlabeled_target(self.state)
             if target is not None:
@@ -605,12 +623,14 @@ class Session:
         else:
             self._reselect()
 
-    def _labels_changed(self, scene: str) -> None:
-        """Labels of ``scene`` changed: re-read them, update what depends on them."""
+    def _labels_changed(self, store_name: str) -> None:
+        """Labels of the scene the store knows as ``store_name`` changed: re-read them."""
         state = self.state
-        if state.grasps is None or scene != state.grasps_scene:
+        if state.grasps is None or state.grasps_scene is None:
             return
-        state.labels, state.sources = labels_of(state.grasps, self.services.label_records(scene))
+        if self.services.store_name(state.grasps_scene) != store_name:
+            return
+        state.labels, state.sources = labels_of(state.grasps, self.services.label_records(state.grasps_scene))
         if state.color_by == "label":
             self._recolor()
         if state.filters.labels != "all":
@@ -624,13 +644,13 @@ class Session:
         state = self.state
         if state.grasps is None or state.grasps_scene is None:
             return
-        self.services.ensure_registered(state.grasps_scene, state.grasps)
+        store_name = self.services.ensure_registered(state.grasps_scene, state.grasps)
         written = self.services.store.auto_label_prefiltered(
-            state.grasps_scene, state.grasps.keys, state.grasps.prefilter, session=self.session_id
+            store_name, state.grasps.keys, state.grasps.prefilter, session=self.session_id
         )
         self._notify("Pre-labeled", f"{written} prefiltered candidates marked 0 (auto).", "blue", 5.0)
-        self.hub.publish(LabelsChanged(self.client_id, state.grasps_scene))
-        self._labels_changed(state.grasps_scene)
+        self.hub.publish(LabelsChanged(self.client_id, store_name))
+        self._labels_changed(store_name)
 
     def on_set_advance(self, intent: i.SetAdvance) -> None:
         self.require(Permission.VIEW, "After a label")
@@ -638,6 +658,8 @@ class Session:
 
     def on_train(self, intent: i.Train) -> None:
         self.require(Permission.TRAIN, "Train")
+        choice = validate.choice(intent.save, TRAIN_SAVE_OPTIONS, "Save")
+        save = None if choice == TRAIN_SAVE_BEST else choice
         lock = self.services.train_lock
         if not lock.acquire(blocking=False):
             self._notify("Training busy", "A training run is already in progress.", "yellow", 5.0)
@@ -647,7 +669,7 @@ class Session:
 
         def work() -> None:
             try:
-                report = self.services.train(lambda f: self.labeling.train_progress(100.0 * f))
+                report = self.services.train(lambda f: self.labeling.train_progress(100.0 * f), save=save)
             except Exception as exc:
                 failure = exc
                 self._later(lambda: self._train_finished(None, failure))
@@ -711,9 +733,8 @@ class Session:
         if saved is None:
             self._save_resume()
             return
-        try:
-            scene = self.services.catalog.check(saved.scene)
-        except ValueError:
+        scene = self.services.catalog.from_store_name(saved.scene)
+        if scene is None:
             return  # the scene is no longer offered
         filters = FilterState.from_dict(saved.filter_state)
         state = self.state
@@ -737,8 +758,8 @@ class Session:
             return
         if state.pending_key is not None or state.pending_filters is not None:
             return  # a resume or follow is still under way
-        self.services.ensure_registered(state.grasps_scene, state.grasps)
-        self.services.store.save_resume(state.labeler, state.grasps_scene, selected_key(state), state.filters.to_dict())
+        store_name = self.services.ensure_registered(state.grasps_scene, state.grasps)
+        self.services.store.save_resume(state.labeler, store_name, selected_key(state), state.filters.to_dict())
 
     # ------------------------------------------------------------------ sharing
 
@@ -798,6 +819,86 @@ class Session:
             if self._following():
                 self.sim.show_outcome(event.outcome, event.key, event.mode)
 
+    # ------------------------------------------------------------------ adjustment (seed 004)
+
+    @property
+    def _units(self) -> dict[str, str]:
+        return {**self.services.units, **TERM_UNITS}
+
+    def on_set_adjust(self, intent: i.SetAdjust) -> None:
+        self.require(Permission.VIEW, "Adjust")
+        self.state.adjust = validate.choice(intent.value, ADJUST_MODES, "Adjust")
+        self._adjust()
+
+    def on_set_adjust_view(self, intent: i.SetAdjustView) -> None:
+        self.require(Permission.SIM if intent.value == VIEW_HAND else Permission.VIEW, "Adjust on the hand camera")
+        self.state.adjust_view = validate.choice(intent.value, ADJUST_VIEWS, "View")
+        self._adjust()
+
+    def _adjust(self) -> None:
+        """Adjust the shown candidates' best in a job thread (the hand camera in a sim worker); the newest wins."""
+        state = self.state
+        self._adjust_generation += 1
+        generation = self._adjust_generation
+        if state.adjusted is not None:
+            state.adjusted = None
+            self._recolor()
+        if state.adjust == "off" or state.grasps is None or state.grasps_scene is None:
+            self.adjust.status("")
+            self.adjust.clear()
+            return
+        name, grasps, search, view = state.grasps_scene, state.grasps, state.adjust, state.adjust_view
+        chosen = best_keys(grasps)
+        keys = [str(grasps.keys[k]) for k in chosen]
+        poses, widths = grasps.T_world_grasp[chosen].copy(), grasps.width[chosen].copy()
+        self.adjust.status(f"adjusting {len(keys)} candidates ({search}, {view}) …")
+
+        def work() -> None:
+            try:
+                scene = self.services.catalog.load(name)
+                if view == VIEW_HAND:
+                    path = self.services.catalog.path(name)
+                    found = self.services.run_in_worker(adjust_keys, scene, keys, poses, widths, search, view,
+                                                        path if path.is_dir() else None)
+                else:
+                    found = adjust_keys(scene, keys, poses, widths, search, view)
+            except Exception as exc:
+                failure = exc
+                self._later(lambda: self._adjust_failed(generation, failure))
+                return
+            self._later(lambda: self._adjust_done(generation, AdjustedRun(name, search, view, *found)))  # type: ignore[misc]
+
+        threading.Thread(target=work, name="grasplab-adjust", daemon=True).start()
+
+    def _adjust_failed(self, generation: int, exc: Exception) -> None:
+        if generation == self._adjust_generation:
+            self.adjust.status("")
+            raise exc
+
+    def _adjust_done(self, generation: int, run: AdjustedRun) -> None:
+        state = self.state
+        if generation != self._adjust_generation or not run.matches(state.grasps_scene, state.adjust, state.adjust_view):
+            return
+        state.adjusted = run
+        statuses = [result.status for result in run.results.values()]
+        self.adjust.status(f"{statuses.count('adjusted')} of {len(statuses)} best candidates adjusted "
+                           f"({run.search}, {run.view}); colour by adjust_* to compare them")
+        self.inspection.render_options(state, feature_bounds(state.grasps, state.filters.range_feature))
+        self._recolor()
+        self._show_adjustment(selected_key(state))
+
+    def _show_adjustment(self, key: str | None) -> None:
+        """Draw the selected candidate's adjustment, or say why there is none."""
+        run = self.state.adjusted
+        if run is None or key is None:
+            self.adjust.clear()
+            return
+        result = run.results.get(key)
+        if result is None:
+            self.adjust.clear(f"`{key}` is not among the {len(run.results)} best candidates that were adjusted.")
+            return
+        self.adjust.show(result, run.clouds.get(key), run.search, run.view)
+
     # ------------------------------------------------------------------ simulation
 
     def on_run_sim(self, intent: i.RunSim) -> None:
@@ -833,15 +934,15 @@ class Session:
             self.sim.banner("")
             raise failure
         self.sim.show_outcome(outcome, key, mode)
-        if self.state.store_sim and self._may(Permission.LABEL) and self.state.grasps is not None:
+        state = self.state
+        if state.store_sim and self._may(Permission.LABEL) and state.grasps is not None and scene == state.grasps_scene:
             from sim.simlabel import label_from_fraction
 
-            if scene == self.state.grasps_scene:
-                self.services.ensure_registered(scene, self.state.grasps)
+            store_name = self.services.ensure_registered(scene, state.grasps)
             value = label_from_fraction(1.0 if outcome.success else 0.0)
-            self.services.store.label(scene, key, value, self.state.labeler or "sim", "sim", session=self.session_id)
-            self.hub.publish(LabelsChanged(self.client_id, scene))
-            self._labels_changed(scene)
+            self.services.store.label(store_name, key, value, state.labeler or "sim", "sim", session=self.session_id)
+            self.hub.publish(LabelsChanged(self.client_id, store_name))
+            self._labels_changed(store_name)
         self.hub.publish(ReplayShared(self.client_id, outcome, key, mode))
 
     def on_set_sim_mode(self, intent: i.SetSimMode) -> None:

@@ -57,6 +57,7 @@ DEFAULT_SYNCHRONOUS = "FULL"
 SESSION_ID_LENGTH = 12  # hex digits of a random session id (48 bits)
 SOURCE_RANK = {source: rank for rank, source in enumerate(SOURCES)}  # 0 = highest priority
 AUTO_LABELER = "auto"
+_SQL_CHUNK = 500  # keys per IN (...) query, below SQLite's variable limit
 AUTO_BAD_VALUE = 0  # seed 001 §3.6.1: prefilter rejects "could be classified as failures"
 
 
@@ -516,6 +517,21 @@ class LabelStore:
             contacts_world=np.array(contacts, dtype=np.float64).reshape(len(rows), k, 3),
             prefilter=np.array([r[5] for r in rows], dtype=np.int64),
         )
+
+    def missing_candidates(self, scene: str, keys: Iterable[str]) -> list[str]:
+        """The keys among ``keys`` that are not stored candidates of ``scene``, in order."""
+        wanted = [str(k) for k in keys]
+        with self._read() as conn:
+            present = {
+                row[0]
+                for start in range(0, len(wanted), _SQL_CHUNK)
+                for row in conn.execute(
+                    "SELECT key FROM candidates WHERE scene = ? AND key IN "
+                    f"({','.join('?' * len(wanted[start : start + _SQL_CHUNK]))})",
+                    (scene, *wanted[start : start + _SQL_CHUNK]),
+                )
+            }
+        return [k for k in wanted if k not in present]
 
     def _require_scene(self, conn: sqlite3.Connection, scene: str) -> None:
         if conn.execute("SELECT 1 FROM scenes WHERE name = ?", (scene,)).fetchone() is None:

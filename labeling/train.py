@@ -1,7 +1,8 @@
 """Training the rankers on every label in a store: the browser's Train button.
 
-Leave-one-scene-out when there are enough labeled scenes; otherwise the table says
-how well each ranker fits the labels. The chosen model is saved next to the store.
+`grasplab train STORE` calls the same function. Leave-one-scene-out when there are
+enough labeled scenes; otherwise the table says how well each ranker fits the labels.
+The chosen model is saved next to the store (or where ``out`` says).
 """
 
 from __future__ import annotations
@@ -14,17 +15,15 @@ from pathlib import Path
 import numpy as np
 
 from core.errors import GraspLabError
-from core.ranking import format_cv_table, save_model
+from core.ranking import save_model
 from core.ranking.cv import CVRow
 from core.ranking.dataset import training_data_from_arrays
 from core.ranking.metrics import NDCG_K
-from core.ranking.selection import ALL_RANKERS, ranker_candidates, train_and_select, training_rows
+from core.ranking.selection import ALL_RANKERS, CVMode, TrainReport, select_ranker
 from labeling.store import LabelStore
 from labeling.training_set import training_arrays
 
 MIN_TRAIN_SCENES = 2  # fewer labeled scenes cannot rank anything across scenes
-CV_MIN_SCENES = 3  # leave-one-scene-out from this many labeled scenes on
-PREFERRED_RANKER = "ndcg"  # seed 001 §3.5: the NDCG@10 ranking SVM
 
 
 class TrainingDataError(GraspLabError, ValueError):
@@ -33,26 +32,39 @@ class TrainingDataError(GraspLabError, ValueError):
 
 @dataclass(frozen=True)
 class StoreTrainingResult:
-    """A training run on a store's labels.
+    """A training run on a store's labels: the shared report and where its model went.
 
     Attributes:
-        rows: one row per ranker: leave-one-scene-out when ``cross_validated``,
-            else scored on the training data.
-        cross_validated: whether the rows are held-out figures.
-        selected: the ranker that was saved.
-        model_path: where it was saved.
-        n_scenes, n_candidates: what it was trained on.
+        report: the :class:`core.ranking.selection.TrainReport` (table, note, best, chosen).
+        model_path: where the chosen ranker was saved.
     """
 
-    rows: tuple[CVRow, ...]
-    cross_validated: bool
-    selected: str
+    report: TrainReport
     model_path: Path
-    n_scenes: int
-    n_candidates: int
+
+    @property
+    def rows(self) -> tuple[CVRow, ...]:
+        return self.report.rows
+
+    @property
+    def cross_validated(self) -> bool:
+        return self.report.cross_validated
+
+    @property
+    def selected(self) -> str:
+        """The ranker that was saved (``report.chosen``)."""
+        return self.report.chosen
+
+    @property
+    def n_scenes(self) -> int:
+        return self.report.n_scenes
+
+    @property
+    def n_candidates(self) -> int:
+        return self.report.n_candidates
 
     def table(self) -> str:
-        return format_cv_table(self.rows)
+        return self.report.table()
 
 
 def model_path_for(db_path: str | os.PathLike[str]) -> Path:
@@ -68,8 +80,17 @@ def train_from_store(
     out: str | os.PathLike[str] | None = None,
     k: int = NDCG_K,
     progress: Callable[[float], None] | None = None,
+    save: str | None = None,
+    rankers: Sequence[str] = ALL_RANKERS,
+    C: Sequence[float] = (),
+    cv: CVMode = "auto",
 ) -> StoreTrainingResult:
-    """Train every ranker on the store's human and sim labels; save the chosen one.
+    """Train the rankers on the store's human and sim labels; save the chosen one.
+
+    The table and the choice are :func:`core.ranking.selection.select_ranker`'s:
+    leave-one-scene-out from 3 labeled scenes on, else training fit only; ``save``
+    picks the ranker to save (default: the best held-out, or ``ndcg`` without
+    held-out figures). ``out`` defaults to :func:`model_path_for` the store.
 
     Raises:
         TrainingDataError: fewer than two labeled scenes, or no candidate labeled 2.
@@ -88,23 +109,9 @@ def train_from_store(
         raise TrainingDataError(
             f"{store.path}: labels: no candidate is labeled 2 (perfect); a ranker needs examples of good grasps"
         )
-    candidates = ranker_candidates(data, ALL_RANKERS, (), k)
-    cross_validated = n_scenes >= CV_MIN_SCENES
-    if cross_validated:
-        outcome = train_and_select(data, candidates, True, k, refit=True)
-        rows = outcome.rows
-    else:
-        rows = training_rows(data, candidates, k)
-        outcome = train_and_select(data, candidates, False, k, refit=True, prefer=PREFERRED_RANKER)
+    outcome = select_ranker(data, rankers, C, k, save=save, cv=cv)
     report(0.9)
     path = Path(out) if out is not None else model_path_for(store.path)
     save_model(outcome.model, path)
     report(1.0)
-    return StoreTrainingResult(
-        rows=rows,
-        cross_validated=cross_validated,
-        selected=outcome.selected,
-        model_path=path,
-        n_scenes=n_scenes,
-        n_candidates=len(data.y),
-    )
+    return StoreTrainingResult(report=outcome, model_path=path)

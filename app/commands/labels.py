@@ -8,11 +8,33 @@ from __future__ import annotations
 import json as json_module
 import sys
 from pathlib import Path
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
 from tyro.conf import Positional
 
+if TYPE_CHECKING:
+    from core.scene import Scene
+    from core.scene_io import SceneIdentity
+    from labeling.store import LabelStore
+
 DEFAULT_DB = Path("labels.sqlite")
+DEFAULT_SAMPLE = 10_000  # as `grasplab serve --sample` (seed 001 §3.3.2)
+
+
+NO_STORE_HINT = (
+    "create one with `grasplab label SCENE --key KEY --value 0|1|2 --labeler NAME`, "
+    "`grasplab simlabel SCENE` or `grasplab serve`"
+)
+
+
+def open_existing_store(db: Path) -> LabelStore:
+    """Open a store that must exist; a missing one is a one-line error saying how to create it."""
+    from labeling.errors import LabelStoreError
+    from labeling.store import LabelStore
+
+    if not Path(db).exists():
+        raise LabelStoreError(f"{db}: no label store here; {NO_STORE_HINT}")
+    return LabelStore(db, create=False)
 
 
 def _print_json(payload: object) -> None:
@@ -26,9 +48,8 @@ def stats(db: Positional[Path], json: bool = False) -> int:
         db: The label store file.
         json: Print JSON instead of a table.
     """
-    from labeling.store import LabelStore
 
-    with LabelStore(db, create=False) as store:
+    with open_existing_store(db) as store:
         progress = [store.progress(s.name) for s in store.scenes()]
         n_events = store.count_events()
     if json:
@@ -63,12 +84,11 @@ def export(
         scenes_root: For npz: folders holding scene folders, searched before the shipped scenes.
     """
     from labeling.export import export_events, export_labels, format_of
-    from labeling.store import LabelStore
     from labeling.training_set import export_training
 
     fmt = format or ("npz" if out.suffix.lower() == ".npz" else format_of(out))
     chosen = list(scenes) or None
-    with LabelStore(db, create=False) as store:
+    with open_existing_store(db) as store:
         if fmt == "npz":
             path = export_training(store, chosen, None, list(scenes_root), out=out)
             import numpy as np
@@ -96,18 +116,16 @@ def import_(db: Positional[Path], file: Positional[Path], format: Literal["csv",
         format: csv or jsonl; default from FILE's suffix.
     """
     from labeling.importer import import_file
-    from labeling.store import LabelStore
 
-    with LabelStore(db, create=False) as store:
+    with open_existing_store(db) as store:
         report = import_file(store, file, format)
     _print_json({"file": str(file), "kind": report.kind, "rows": report.rows, "written": report.written})
     return 0
 
 
 def _reversal(db: Path, labeler: str, scene: str, redo: bool) -> int:
-    from labeling.store import LabelStore
 
-    with LabelStore(db, create=False) as store:
+    with open_existing_store(db) as store:
         if store.scene(scene) is None:
             raise ValueError(f"{db}: scene: unknown scene {scene!r}")
         event = store.redo(labeler, scene) if redo else store.undo(labeler, scene)
@@ -145,15 +163,31 @@ def redo(db: Positional[Path], labeler: str, scene: str) -> int:
     return _reversal(db, labeler, scene, redo=True)
 
 
-def _scene_name(scene: str) -> str:
-    """The store name of a scene folder, ``.npz`` or catalogue name; ``scene`` itself otherwise."""
-    from core.errors import SceneFormatError
-    from core.scene_io import scene_identity
+def _register_for_label(store: LabelStore, scene: Scene, identity: SceneIdentity, key: str, sample: int, seed: int) -> None:
+    """Register the scene and plan its candidates as the browser does; make sure ``key`` is one.
 
-    try:
-        return scene_identity(scene).name
-    except SceneFormatError:
-        return scene
+    A scene the store has no candidates for is planned (``sample`` pairs, ``seed``) and
+    its candidates stored, so `labels stats` counts them. A key outside that sample but
+    valid for the scene (keys are stable) is recomputed and stored on its own.
+    """
+    import dataclasses
+
+    from core.planners.edge_pairs import PLANNER_NAME, PlannerConfig, features_for_keys, plan
+
+    base = PlannerConfig()
+    config = dataclasses.replace(base, candidates=dataclasses.replace(base.candidates, sample_size=sample))
+    store.register_identity(identity)
+    record = store.scene(identity.name)
+    if record is not None and record.n_candidates == 0:
+        grasps = plan(scene, config, seed=seed)
+        store.add_candidates(identity.name, PLANNER_NAME, grasps)
+        print(f"planned {len(grasps)} candidates of {identity.name} into {store.path}", file=sys.stderr)
+    if store.missing_candidates(identity.name, [key]):
+        try:
+            one = features_for_keys(scene, [key], config)
+        except ValueError as exc:
+            raise ValueError(f"--key: {exc}; see `grasplab plan {identity.name}` for candidate keys") from None
+        store.add_candidates(identity.name, PLANNER_NAME, one)
 
 
 def label(
@@ -163,24 +197,61 @@ def label(
     labeler: str,
     db: Path = DEFAULT_DB,
     source: Literal["human", "sim", "auto"] = "human",
+    sample: int = DEFAULT_SAMPLE,
+    seed: int = 0,
 ) -> int:
     """Label one candidate 0 (bad), 1 (mediocre) or 2 (perfect), as the browser's buttons do.
 
+    Creates the store when it is absent. A scene seen for the first time is registered
+    and its candidates planned, as the browser does when it opens the scene.
+
     Args:
-        scene: The scene name (or its folder) as registered in the store.
-        key: The candidate's key.
+        scene: a scene folder, a native .npz, a shipped scene name, or a name already in the store.
+        key: The candidate's key (`grasplab plan SCENE` lists them).
         value: 0, 1 or 2.
         labeler: Who labels.
-        db: The label store file.
+        db: The label store file (created if missing).
         source: human, sim or auto.
+        sample: pairs the planner samples when it plans a new scene (as `serve --sample`).
+        seed: the planner's sampling seed (as `serve --seed`).
     """
+    from core.errors import SceneFormatError
+    from core.scene_io import load_any, resolve_scene, scene_identity
+    from labeling.schema import LABEL_VALUES
     from labeling.store import LabelStore
 
-    name = _scene_name(scene)
-    with LabelStore(db, create=False) as store:
-        event_id = store.label(name, key, value, labeler, source)
-        current = store.current_label(name, key)
+    if value not in LABEL_VALUES:  # before anything is created or planned
+        raise ValueError(f"{db}: value: expected one of {list(LABEL_VALUES)}, got {value}")
+    if sample < 1:
+        raise ValueError(f"--sample: expected a positive integer, got {sample}")
+    try:
+        path = resolve_scene(scene)
+    except SceneFormatError:
+        if not _store_has_scene(db, scene):
+            raise
+        path = None  # a name registered earlier whose files are not at hand: label it by name
+    if path is None:
+        name = scene
+        with open_existing_store(db) as store:
+            event_id = store.label(name, key, value, labeler, source)
+            current = store.current_label(name, key)
+    else:
+        loaded = load_any(path)
+        identity = scene_identity(loaded, path=path)
+        name = identity.name
+        with LabelStore(db) as store:
+            _register_for_label(store, loaded, identity, key, sample, seed)
+            event_id = store.label(name, key, value, labeler, source)
+            current = store.current_label(name, key)
     _print_json(
         {"event": event_id, "scene": name, "key": key, "current": None if current is None else current._asdict()}
     )
     return 0
+
+
+def _store_has_scene(db: Path, name: str) -> bool:
+
+    if not db.is_file():
+        return False
+    with open_existing_store(db) as store:
+        return store.scene(name) is not None

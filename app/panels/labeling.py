@@ -95,12 +95,12 @@ def train_markdown(report: TrainReport) -> str:
     ]
     if report.note:
         lines += ["", md_text(report.note)]
-    lines += ["", "| ranker | NDCG@10 | ± | top-1 | fit s |", "|---|---|---|---|---|"]
+    lines += ["", "| ranker | NDCG@10 | ± | top-1 | fit s | saved |", "|---|---|---|---|---|---|"]
     for row in report.rows:
-        mark = " ★" if row.ranker == report.selected else ""
+        mark = "★" if row.ranker == report.selected else ""
         lines.append(
-            f"| {md_text(row.ranker)}{mark} | {row.ndcg_mean:.3f} | {row.ndcg_std:.3f} | {row.top1_precision:.2f} "
-            f"| {row.fit_seconds:.2f} |"
+            f"| {md_text(row.ranker)} | {row.ndcg_mean:.3f} | {row.ndcg_std:.3f} | {row.top1_precision:.2f} "
+            f"| {row.fit_seconds:.2f} | {mark} |"
         )
     return "\n".join(lines)
 

@@ -129,14 +129,14 @@ def leave_one_scene_out(
 
 
 def format_cv_table(rows: Sequence[CVRow]) -> str:
-    """A fixed-width text table of the rows, one ranker per line."""
+    """A fixed-width text table of the rows, one ranker per line (folds "train": a training-fit row)."""
     k = rows[0].k if rows else NDCG_K
     header = f"{'ranker':<12} {f'NDCG@{k} (mean ± std)':>22} {'top-1 prec.':>11} {'fit s/fold':>10} {'folds':>7}"
     lines = [header, "-" * len(header)]
     for row in rows:
         ndcg = f"{row.ndcg_mean:.3f} ± {row.ndcg_std:.3f}"
+        folds = f"{row.n_scored}/{row.n_folds}" if row.n_folds else "train"  # n_folds 0: a training-fit row
         lines.append(
-            f"{row.ranker:<12} {ndcg:>22} {row.top1_precision:>11.3f} {row.fit_seconds:>10.3f} "
-            f"{f'{row.n_scored}/{row.n_folds}':>7}"
+            f"{row.ranker:<12} {ndcg:>22} {row.top1_precision:>11.3f} {row.fit_seconds:>10.3f} {folds:>7}"
         )
     return "\n".join(lines)

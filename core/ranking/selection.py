@@ -1,6 +1,8 @@
 """Choosing a ranker: candidate estimators, leave-one-scene-out comparison, the final fit.
 
-`grasplab train` and the browser's Train button both call :func:`train_and_select`.
+`grasplab train` and the browser's Train button both call :func:`select_ranker`, which
+returns a :class:`TrainReport`: the same rule for when the table is held-out figures,
+the same table, and the ranker to save (the user's pick, by default the best held-out).
 """
 
 from __future__ import annotations
@@ -9,11 +11,12 @@ import logging
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 from sklearn.base import clone
 
-from core.ranking.cv import CVRow, leave_one_scene_out
+from core.ranking.cv import CVRow, format_cv_table, leave_one_scene_out
 from core.ranking.dataset import TrainingData
 from core.ranking.heuristic import HeuristicRanker
 from core.ranking.metrics import NDCG_K, ndcg_per_group, top1_precision
@@ -25,6 +28,120 @@ logger = logging.getLogger(__name__)
 
 ALL_RANKERS = ("ndcg", "pairwise", "pointwise", "heuristic")
 RANKER_CLASSES = {"ndcg": NDCGRankSVM, "pairwise": PairwiseRankSVM, "pointwise": PointwiseRanker}
+CV_MIN_SCENES = 3  # leave-one-scene-out from this many labeled scenes on (fewer: training fit only)
+PREFERRED_RANKER = "ndcg"  # seed 001 §3.5: saved by default when there are no held-out figures
+CVMode = Literal["auto", "loso", "none"]
+
+
+@dataclass(frozen=True)
+class TrainReport:
+    """One training run's report: the table, which ranker was saved, and why.
+
+    Attributes:
+        rows: one row per candidate ranker, in candidate order. Held-out
+            (leave-one-scene-out) figures when ``cross_validated``; otherwise each ranker
+            scored on its own training data (``n_folds`` = 0), which says how well it
+            fits the labels, not how it generalises.
+        cross_validated: whether ``rows`` are held-out figures.
+        note: one line saying which of the two the table is, for the user.
+        best: the best held-out row's ranker (None without cross-validation).
+        chosen: the ranker refitted on all the data (``model``): the user's pick, by
+            default ``best`` (without cross-validation: ``ndcg``, else the first).
+        model: the chosen ranker fitted on every labeled candidate.
+        n_scenes, n_candidates: what it was trained on.
+        k: the NDCG cut-off.
+    """
+
+    rows: tuple[CVRow, ...]
+    cross_validated: bool
+    note: str
+    best: str | None
+    chosen: str
+    model: object
+    n_scenes: int
+    n_candidates: int
+    k: int
+
+    def table(self) -> str:
+        """The fixed-width table of the rows (:func:`core.ranking.cv.format_cv_table`)."""
+        return format_cv_table(self.rows)
+
+    def as_dict(self) -> dict[str, object]:
+        """A JSON-ready summary (without the model)."""
+        return {
+            "rows": [row.as_dict() for row in self.rows],
+            "cross_validated": self.cross_validated,
+            "note": self.note,
+            "best": self.best,
+            "chosen": self.chosen,
+            "n_scenes": self.n_scenes,
+            "n_candidates": self.n_candidates,
+            "k": self.k,
+        }
+
+
+def select_ranker(
+    data: TrainingData,
+    rankers: Sequence[str] = ALL_RANKERS,
+    C: Sequence[float] = (),
+    k: int = NDCG_K,
+    save: str | None = None,
+    cv: CVMode = "auto",
+    strict: bool = False,
+) -> TrainReport:
+    """Compare rankers on labeled candidates and fit the one to save: the Train button and `grasplab train`.
+
+    Args:
+        data: the labeled candidates, one group per scene.
+        rankers: ranker kinds to compare (see :data:`ALL_RANKERS`).
+        C: regularisation values; several form a grid (rows named ``"ndcg C=10"``).
+        k: the NDCG cut-off (seed 001: 10).
+        save: the row to fit and save; None picks the best held-out row (without
+            cross-validation: ``ndcg`` when compared, else the first row).
+        cv: ``"auto"``: leave-one-scene-out when at least :data:`CV_MIN_SCENES` scenes
+            are labeled, otherwise training fit only; ``"loso"`` or ``"none"`` force one.
+        strict: raise instead of leaving out a heuristic that cannot run on the data.
+
+    Raises:
+        ValueError: ``save`` is not one of the rows, or ``cv="loso"`` with one scene.
+    """
+    candidates = ranker_candidates(data, rankers, C, k, strict=strict)
+    if not candidates:
+        raise ValueError(f"--ranker: none of {list(rankers)} can be trained on {data.source}")
+    if save is not None and save not in candidates:
+        raise ValueError(f"save: expected one of the compared rankers {list(candidates)}, got {save!r}")
+    n_scenes = data.n_groups
+    cross_validated = cv == "loso" or (cv == "auto" and n_scenes >= CV_MIN_SCENES)
+    if cross_validated:
+        rows = tuple(leave_one_scene_out(candidates, data.X, data.y, data.groups, list(data.feature_names), k))
+        best: str | None = best_ranker(rows)
+        note = f"leave-one-scene-out over {n_scenes} scenes: each row is scored on scenes it was not trained on"
+    else:
+        rows = training_rows(data, candidates, k)
+        best = None
+        reason = f"fewer than {CV_MIN_SCENES} labeled scenes" if cv == "auto" else "--cv none"
+        note = (
+            f"training fit only ({reason}; {n_scenes} scene{'s' if n_scenes != 1 else ''}): "
+            "each row is scored on its own training labels, not on held-out scenes"
+        )
+    if save is not None:
+        chosen = save
+    elif best is not None:
+        chosen = best
+    else:
+        chosen = PREFERRED_RANKER if PREFERRED_RANKER in candidates else next(iter(candidates))
+    model = candidates[chosen].fit(data.X, data.y, data.groups, feature_names=list(data.feature_names))  # type: ignore[attr-defined]
+    return TrainReport(
+        rows=rows,
+        cross_validated=cross_validated,
+        note=note,
+        best=best,
+        chosen=chosen,
+        model=model,
+        n_scenes=n_scenes,
+        n_candidates=len(data.y),
+        k=k,
+    )
 
 
 @dataclass(frozen=True)

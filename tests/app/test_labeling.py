@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import re
 from pathlib import Path
 
@@ -11,6 +12,7 @@ from labeling.store import LabelStore
 from tests.app.browser import free_port, running_server
 from tests.app.ui import (
     LOAD_TIMEOUT_MS,
+    choose,
     click,
     input_values,
     sign_in,
@@ -211,8 +213,12 @@ def test_train_button_shows_table_and_rescores(page, tmp_path: Path) -> None:
         legend = page.get_by_text(re.compile(r"score · min"))
         before = legend.first.inner_text(timeout=LOAD_TIMEOUT_MS)
         page.get_by_text("Training", exact=True).first.click()
+        choose(page, "Save", "pointwise")  # the user's pick (the best held-out here is the heuristic, the default ranker)
         click(page, "Train")
         page.get_by_text(re.compile(r"NDCG@10 leave-one-scene-out")).first.wait_for(timeout=4 * LOAD_TIMEOUT_MS)
+        page.get_by_text(re.compile(r"saved pointwise \(your pick; the best held-out is")).first.wait_for(
+            timeout=LOAD_TIMEOUT_MS
+        )
         for ranker in ("ndcg", "pairwise", "pointwise", "heuristic"):
             page.get_by_role("cell", name=ranker, exact=True).first.wait_for(timeout=LOAD_TIMEOUT_MS)
         for _ in range(200):  # the legend's min and max change once the new model scores
@@ -221,6 +227,7 @@ def test_train_button_shows_table_and_rescores(page, tmp_path: Path) -> None:
             page.wait_for_timeout(300)
         assert legend.first.inner_text() != before
     assert (tmp_path / "labels.model.json").is_file()
+    assert json.loads((tmp_path / "labels.model.json").read_text())["ranker"] == "pointwise"
 
 
 def crafted_label(url: str) -> None:
