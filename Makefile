@@ -43,5 +43,11 @@ model: setup
 eval: setup
 	$(BIN)/python scripts/eval_default.py --workers 2
 
+# The shipped CNN grasp-rectangle model (seed 002), from scratch on 2 cores: sim-labeled Cornell
+# images of generated scenes, then the grid network (scripts/make_cnn_model.py). Writes
+# models/cnn_grid.pt and docs/cnn/data_card.md; data and checkpoints stay in build/cnn.
+cnn-model: setup
+	nice -n 10 $(BIN)/python scripts/make_cnn_model.py --workers 2
+
 clean:
 	rm -rf $(VENV) build *.egg-info

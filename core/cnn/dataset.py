@@ -21,6 +21,7 @@ from __future__ import annotations
 import json
 import os
 import zlib
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -108,7 +109,8 @@ def _meta(folder: Path, stem: str) -> tuple[str, tuple[str, ...]]:
 
 
 def load_dataset(
-    folder: str | os.PathLike[str], config: InputConfig | None = None, limit: int | None = None
+    folder: str | os.PathLike[str], config: InputConfig | None = None, limit: int | None = None,
+    stems: Sequence[str] | None = None,
 ) -> RectangleDataset:
     """Read a Cornell folder into network inputs (see the module docstring).
 
@@ -116,13 +118,20 @@ def load_dataset(
         folder: the Cornell folder.
         config: the input settings.
         limit: read only the first ``limit`` images (sorted by stem).
+        stems: read only these images (e.g. the ones a build generated); None = all.
 
     Raises:
         CornellFormatError: an empty folder, or a broken file (named with its line).
     """
     config = config or InputConfig()
     folder = Path(folder)
-    stems = list_images(folder)
+    found = list_images(folder)
+    if stems is not None:
+        missing = sorted(set(stems) - set(found))
+        if missing:
+            raise CornellFormatError(str(folder / f"{missing[0]}r.png"), "image", "missing")
+        found = [stem for stem in found if stem in set(stems)]
+    stems = found
     if limit is not None:
         stems = stems[:limit]
     if not stems:

@@ -11,9 +11,10 @@ method is correct when it matches a positive by the Cornell metric
   (:class:`core.cnn.sampling.SamplingConfig`); the mask is the pixels more than
   ``MASK_HEIGHT`` above the table (needs the generator's meta: camera and table);
 - ``edge_pairs``: the edge-pair planner's top-1 grasp (seed 001, the project's
-  planner) drawn as a rectangle: centre = the contacts' midpoint on the image, angle =
-  their line, width = their distance plus the Panda finger's thickness on each
-  side, height = the finger's width, both projected at the contacts' depth.
+  planner, heuristic score; prefilter-OK candidates first) drawn as a rectangle
+  (:func:`core.cnn.mapping.grasps_to_rectangles`): its closing axis with the grasp's
+  opening as the width and the Panda finger's width as the height, laid on the
+  contacts' height and projected.
 """
 
 from __future__ import annotations
@@ -26,9 +27,10 @@ import numpy as np
 import numpy.typing as npt
 
 from core.cnn.dataset import SPLITS, RectangleDataset
+from core.cnn.mapping import grasps_to_rectangles
 from core.cnn.rectangles import Rectangles, rectangle_matches
 from core.cnn.sampling import SamplingConfig
-from core.grasps import PANDA_FINGER_THICKNESS, PANDA_FINGER_WIDTH
+from core.grasps import PANDA_FINGER_WIDTH
 from core.scene import Scene
 
 MASK_HEIGHT = 0.005  # m above the table: an object pixel for the random baseline
@@ -83,25 +85,13 @@ def edge_pair_rectangle(scene: Scene, seed: int = 0) -> Rectangles:
     grasps = get_planner("edge_pairs").plan(scene, seed=seed)
     if not len(grasps):
         return Rectangles.empty()
-    ok = grasps.prefilter == Prefilter.OK
     order = grasps.order()
-    order = np.concatenate([order[ok[order]], order[~ok[order]]])
-    best = int(order[0])
-    px = np.asarray(grasps.contacts_px[best], dtype=np.float64)
-    depth = float(np.mean(_camera_depth(scene, grasps.contacts_world[best])))
-    focal = float(scene.K[0, 0])
-    line = px[1] - px[0]
-    return Rectangles(
-        px.mean(axis=0)[None],
-        np.array([np.arctan2(line[1], line[0])]),
-        np.array([np.linalg.norm(line) + 2 * PANDA_FINGER_THICKNESS * focal / depth]),
-        np.array([PANDA_FINGER_WIDTH * focal / depth]),
+    ok = grasps.prefilter[order] == Prefilter.OK
+    best = int(np.concatenate([order[ok], order[~ok]])[0])
+    plane = float(np.mean(grasps.contacts_world[best][:, 2]))
+    return grasps_to_rectangles(
+        scene, grasps.T_world_grasp[best][None], [grasps.width[best]], [PANDA_FINGER_WIDTH], [plane]
     )
-
-
-def _camera_depth(scene: Scene, points_world: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
-    T_cam_world = np.linalg.inv(scene.T_world_cam)
-    return (points_world @ T_cam_world[:3, :3].T + T_cam_world[:3, 3])[:, 2]
 
 
 def rectangle_report(data: RectangleDataset, model: Any | None, seed: int = 0,

@@ -39,6 +39,10 @@ FEATURE_NAMES = (
     "opening_m", "finger_m", "z_top", "cnn_quality",
 )
 _MODELS: dict[str, Any] = {}  # path -> LoadedModel, per process
+# torch threads for planning: a forward pass takes ~3 ms on one core and gains little from a
+# second, while on a busy shared machine spinning threads multiply its wall time tenfold
+# (benchmarks/bench_cnn.py measures both).
+INFERENCE_THREADS = 1
 
 
 def rectangle_keys(rects: Rectangles) -> npt.NDArray[np.str_]:
@@ -115,7 +119,7 @@ def loaded_model(path: str | os.PathLike[str]) -> Any:
 
     key = str(Path(path).resolve())
     if key not in _MODELS:
-        set_torch_threads()
+        set_torch_threads(INFERENCE_THREADS)
         _MODELS[key] = load_model(path)
     return _MODELS[key]
 

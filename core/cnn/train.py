@@ -157,8 +157,8 @@ def batch_loss(
 
 
 def evaluate_split(model: LoadedModel, data: RectangleDataset, split: str) -> dict[str, Any]:
-    """Top-1 rectangle-metric accuracy on one split: images, correct, accuracy."""
-    idx = data.indices(split)
+    """Top-1 rectangle-metric accuracy on one split's images with a positive: images, correct, accuracy."""
+    idx = np.array([i for i in data.indices(split) if len(data.positives[i])], dtype=np.intp)
     if len(idx) == 0:
         return {"images": 0, "correct": 0, "accuracy": None}
     predictions = [rects for rects, _ in predict(model, data.inputs[idx])]

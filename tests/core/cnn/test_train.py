@@ -99,3 +99,25 @@ def test_broken_or_mismatched_model_files_are_refused(tmp_path: Path):
     torch.save(payload, path)
     with pytest.raises(ModelFormatError, match=r"m\.pt: state_dict: does not match the network"):
         load_model(path)
+
+
+@pytest.mark.parametrize("head", ["grid", "direct"])
+def test_network_matches_the_naive_numpy_forward(head: str):
+    from core.cnn.reference import reference_forward
+
+    torch.manual_seed(4)
+    config = NetworkConfig(head=head, widths=(8, 12, 16, 24), fc_units=32)
+    net = GraspNet(config)
+    with torch.no_grad():  # non-trivial batch-norm statistics
+        for module in net.modules():
+            if isinstance(module, torch.nn.BatchNorm2d):
+                module.running_mean.uniform_(-0.2, 0.2)
+                module.running_var.uniform_(0.5, 1.5)
+                module.weight.uniform_(0.5, 1.5)
+                module.bias.uniform_(-0.2, 0.2)
+    net.eval()
+    x = np.random.default_rng(0).random((3, 64, 64), dtype=np.float32)
+    with torch.no_grad():
+        fast = net(torch.from_numpy(x[None])).numpy()[0]
+    state = {k: v.numpy() for k, v in net.state_dict().items()}
+    np.testing.assert_allclose(reference_forward(state, config, x), fast, rtol=1e-4, atol=1e-4)
