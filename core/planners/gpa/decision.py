@@ -69,14 +69,23 @@ class ObjectReport:
     dropped: dict[str, int] = field(default_factory=dict)
 
     def summary(self) -> str:
-        """One line for ``grasplab plan`` and the browser."""
-        if self.pick_rank < 0:
+        """One line for ``grasplab plan`` and the browser: order terms, shape, mode and why, and
+        the candidates kept (valid / colliding) and dropped (by reason)."""
+        if self.pick_rank < 0 or self.order is None:
             return f"object {self.id}: not planned: {self.why}"
         return (
             f"object {self.id}: pick #{self.pick_rank + 1} (g {self.order.g:.3f}), rho {self.sphericity:.2f}, "
             f"phi {self.roundness:.2f}, irregularity {self.irregularity:.2f} -> "
-            f"{self.mode or 'no grasp'}: {self.why}"
-        ) if self.order is not None else f"object {self.id}: {self.why}"
+            f"{self.mode or 'no grasp'}: {self.why}; {self.candidates_line()}"
+        )
+
+    def candidates_line(self) -> str:
+        """"kept 12 (3 colliding); dropped: cup disc off the face 40, ..." (most common first)."""
+        kept = f"kept {self.n_candidates}" + (f" ({self.n_colliding} colliding)" if self.n_colliding else "")
+        if not self.dropped:
+            return kept
+        reasons = sorted(self.dropped.items(), key=lambda item: (-item[1], item[0]))
+        return kept + "; dropped: " + ", ".join(f"{reason} {count}" for reason, count in reasons)
 
 
 @dataclass(frozen=True, eq=False)

@@ -9,6 +9,7 @@ gets open3d normals oriented towards the camera.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 import numpy.typing as npt
@@ -35,10 +36,23 @@ class ObjectSegment:
     n_pixels: int
     reason: str = ""
 
-    @property
+    @cached_property
     def centroid(self) -> npt.NDArray[np.float64]:
-        """(3,) the geometric centre of the visible points, m (the seed's CoG)."""
-        return self.points.mean(axis=0)
+        """(3,) the object's estimated CoG, m: the area centroid of the convex hull of the points
+        projected onto the table, at the mean height of the points.
+
+        The seed takes the geometric centre of the cloud. A camera looking down at 55 degrees
+        sees the top and the near side of an object, so that centre leans towards the camera
+        (7 mm on a 5 cm cube); the near side projects onto the footprint's edge, so the hull of
+        the projection is the footprint and its centroid lies over the true centre (ours).
+        """
+        from core.planners.gpa.shape import hull_centroid
+
+        centre = self.points.mean(axis=0)
+        xy = hull_centroid(self.points[:, :2])
+        if xy is not None:
+            centre[:2] = xy
+        return centre
 
 
 @dataclass(frozen=True, eq=False)

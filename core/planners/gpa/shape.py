@@ -49,6 +49,26 @@ def hull_area_perimeter(xy: npt.NDArray[np.float64]) -> tuple[float, float]:
     return area, perimeter
 
 
+def hull_centroid(xy: npt.NDArray[np.float64]) -> npt.NDArray[np.float64] | None:
+    """(2,) area centroid of the convex hull of (N, 2) points, or None when the hull is degenerate."""
+    from scipy.spatial import ConvexHull, QhullError
+
+    if len(xy) < 3:
+        return None
+    try:
+        corners = xy[ConvexHull(xy).vertices]
+    except QhullError:
+        return None
+    x, y = corners[:, 0], corners[:, 1]
+    cross = x * np.roll(y, -1) - np.roll(x, -1) * y  # shoelace terms
+    area = 0.5 * cross.sum()
+    if abs(area) < 1e-12:
+        return None
+    cx = ((x + np.roll(x, -1)) * cross).sum() / (6.0 * area)
+    cy = ((y + np.roll(y, -1)) * cross).sum() / (6.0 * area)
+    return np.array([cx, cy])
+
+
 def roundness(points: npt.NDArray[np.float64]) -> float:
     """phi = 4 pi A / P² of the convex hull of (N, 3) points projected onto the xy plane (1 = circle)."""
     area, perimeter = hull_area_perimeter(points[:, :2])

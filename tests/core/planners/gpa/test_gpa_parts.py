@@ -1,15 +1,18 @@
-"""GPA's parts against hand-computed values: roundness, sphericity, picking order, masks."""
+"""GPA's parts against hand-computed values: roundness, sphericity, picking order, masks, the decision."""
 
 from __future__ import annotations
 
 import numpy as np
 
+from core.grasps import Prefilter
+from core.planners.gpa.candidate import Candidate
 from core.planners.gpa.clustering import dbscan_groups
-from core.planners.gpa.config import OrderConfig
+from core.planners.gpa.config import GPAConfig, OrderConfig
+from core.planners.gpa.decision import ObjectReport, _outcome, decision_chain
 from core.planners.gpa.masks import disc, disc_coverage, grid_mask
 from core.planners.gpa.order import picking_order
 from core.planners.gpa.segments import ObjectSegment, SceneSegments
-from core.planners.gpa.shape import roundness, sphericity
+from core.planners.gpa.shape import hull_centroid, roundness, sphericity
 from core.planners.gpa.suction import sector_spread
 
 
@@ -56,6 +59,22 @@ def test_rho_and_phi_of_a_hemisphere_by_hand() -> None:
     normals[:, 2] = np.abs(normals[:, 2])
     np.testing.assert_allclose(sphericity(normals, 200), (1 + 1 + 0.5) / 3)
     assert abs(roundness(0.03 * normals) - 1.0) < 0.01  # its shadow is a disc
+
+
+def test_the_cog_estimate_is_the_footprint_centre_not_the_cloud_mean() -> None:
+    # a 4 x 2 box seen from the -y side at an angle: its top (z = 1) and near face (y = 0)
+    rng = np.random.default_rng(6)
+    top = np.column_stack([rng.uniform(0, 4, 400), rng.uniform(0, 2, 400), np.ones(400)])
+    near = np.column_stack([rng.uniform(0, 4, 400), np.zeros(400), rng.uniform(0, 1, 400)])
+    top[:4, :2] = [[0, 0], [4, 0], [4, 2], [0, 2]]  # its corners seen
+    points = np.vstack([top, near])
+    assert points[:, 1].mean() < 0.6  # the cloud's mean leans towards the camera
+    np.testing.assert_allclose(hull_centroid(points[:, :2]), [2.0, 1.0], atol=1e-9)
+    segment = ObjectSegment(1, points, np.tile([0, 0, 1.0], (len(points), 1)), len(points))
+    np.testing.assert_allclose(segment.centroid, [2.0, 1.0, points[:, 2].mean()], atol=1e-9)
+    triangle = np.array([[0.0, 0.0], [3.0, 0.0], [0.0, 3.0], [0.5, 0.5]])
+    np.testing.assert_allclose(hull_centroid(triangle), [1.0, 1.0])
+    assert hull_centroid(np.array([[0.0, 0.0], [1.0, 1.0], [2.0, 2.0]])) is None  # collinear
 
 
 def test_batched_dbscan_gives_each_cloud_its_own_labels() -> None:
@@ -124,3 +143,35 @@ def test_sector_spread_sees_a_step_and_ignores_noise() -> None:
     assert sector_spread(offsets, noise, 0.01) < 0.0003
     step = noise + np.where(offsets[:, 0] > 0.006, 0.004, 0.0)
     assert sector_spread(offsets, step, 0.01) > 0.0015
+
+
+def _report(round_: bool, irregularity: float) -> ObjectReport:
+    report = ObjectReport(1, 500, pick_rank=0)
+    report.round, report.irregularity = round_, irregularity
+    return report
+
+
+def test_decision_chain_follows_figure_two() -> None:
+    config = GPAConfig()
+    flat, rough = config.shape.max_irregularity - 0.1, config.shape.max_irregularity + 0.1
+    # round -> FTF first; not round -> SC; then Cluster for large flat faces, else BBox
+    assert decision_chain(_report(True, flat), config) == ("three_finger", "cluster", "bbox")
+    assert decision_chain(_report(False, flat), config) == ("suction", "cluster", "bbox")
+    assert decision_chain(_report(False, rough), config) == ("suction", "bbox", "cluster")
+    assert decision_chain(_report(True, rough), config) == ("three_finger", "bbox", "cluster")
+    edge = decision_chain(_report(False, config.shape.max_irregularity), config)
+    assert edge[1] == "cluster"  # at the threshold the faces count as large and flat
+
+
+def test_a_mode_is_refused_when_it_finds_nothing_all_collide_or_its_quality_is_low() -> None:
+    from collections import Counter
+
+    def candidate(quality: float, prefilter: int = int(Prefilter.OK)) -> Candidate:
+        return Candidate("sc:1:0,0,0", "suction", np.eye(4), 0.02, np.zeros((1, 3)), quality, prefilter=prefilter)
+
+    assert _outcome([], Counter({"face too small for the cup": 3}), 0.3) == "no grasp (face too small for the cup)"
+    colliding = [candidate(0.9, int(Prefilter.COLLIDING))]
+    assert _outcome(colliding, Counter(), 0.3) == "all 1 grasps collide"
+    assert _outcome([candidate(0.2)], Counter(), 0.3) == "best quality 0.20 < 0.3"
+    assert _outcome([candidate(0.2)], Counter(), None) == ""  # single-mode planners take any quality
+    assert _outcome([candidate(0.5)], Counter(), 0.3) == ""

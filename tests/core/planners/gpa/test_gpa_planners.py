@@ -125,6 +125,9 @@ def test_a_face_too_small_for_the_cup_falls_to_two_fingers() -> None:
     assert report.mode in ("cluster", "bbox")
     assert set(candidate_kinds(result.grasps)) == {"two_finger"}
     assert "suction" in report.why
+    # the line plan prints: kept candidates, and the dropped ones by reason
+    assert f"kept {report.n_candidates}" in report.summary() and "dropped: " in report.summary()
+    assert sum(report.dropped.values()) > 0
 
 
 def test_no_segments_and_a_handful_of_points_give_reasons_not_tracebacks() -> None:
