@@ -148,13 +148,20 @@ def _read_json(path: Path) -> dict[str, object]:
     if not path.is_file():
         raise SceneFormatError(path.name, "file", "required file is missing")
     _check_size(path)
-    try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise SceneFormatError(path.name, "file", f"expected valid JSON ({exc})") from exc
+    data = _parse_json(path.read_bytes(), path.name, "file")
     if not isinstance(data, dict):
         raise SceneFormatError(path.name, "file", "expected a JSON object")
     return data
+
+
+def _parse_json(text: bytes | str, source: str, field: str) -> object:
+    """Decode JSON text; malformed or too deeply nested JSON is a SceneFormatError."""
+    try:
+        return json.loads(text)
+    except RecursionError:
+        raise SceneFormatError(source, field, "expected valid JSON (nested too deeply)") from None
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise SceneFormatError(source, field, f"expected valid JSON ({exc})") from None
 
 
 def _number(data: dict[str, object], key: str, source: str, default: float | None = None) -> float:
@@ -165,23 +172,48 @@ def _number(data: dict[str, object], key: str, source: str, default: float | Non
 
 
 def _matrix(value: object, shape: tuple[int, int], source: str, field: str) -> np.ndarray:
-    try:
-        array = np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
-        raise SceneFormatError(source, field, f"expected a {shape[0]}x{shape[1]} numeric matrix") from exc
-    if array.shape != shape:
-        raise SceneFormatError(
-            source, field, f"expected a {shape[0]}x{shape[1]} matrix, got shape {array.shape}"
-        )
+    """A JSON matrix: exactly ``shape`` nested lists of JSON numbers (never strings or bools)."""
+    n_rows, n_cols = shape
+    if not isinstance(value, list) or any(not isinstance(row, list) for row in value):
+        raise SceneFormatError(source, field, f"expected a {n_rows}x{n_cols} matrix (a list of rows), got {_brief(value)}")
+    got = (len(value), *({len(row) for row in value} or {0}))
+    if got != shape:
+        raise SceneFormatError(source, field, f"expected a {n_rows}x{n_cols} matrix, got shape {_shape_text(value)}")
+    for i, row in enumerate(value):
+        for j, item in enumerate(row):
+            if isinstance(item, bool) or not isinstance(item, int | float):
+                raise SceneFormatError(source, f"{field}[{i}][{j}]", f"expected a number, got {_brief(item)}")
+    array = np.asarray(value, dtype=np.float64)
     if not np.all(np.isfinite(array)):
         raise SceneFormatError(source, field, "expected finite values")
     return array
 
 
+def _shape_text(rows: list[list[object]]) -> str:
+    lengths = sorted({len(row) for row in rows})
+    return f"({len(rows)}, {lengths[0]})" if len(lengths) == 1 else f"{len(rows)} rows of lengths {lengths}"
+
+
+def _brief(value: object) -> str:
+    """A short repr for an error line (a crafted value may be huge or deeply nested)."""
+    if isinstance(value, list | dict):
+        return f"a JSON {'list' if isinstance(value, list) else 'object'}"
+    text = repr(value)
+    return text if len(text) <= 40 else text[:37] + "..."
+
+
 def check_urdf_reference(urdf: object, scene_dir: Path | None, source: str, field: str) -> str:
-    """Validate an object's ``urdf`` reference: it may not leave its folder (FORMATS.md)."""
+    """Validate an object's ``urdf`` reference (FORMATS.md); return it unchanged.
+
+    ``pybullet_data:<path>`` resolves inside the installed ``pybullet_data`` folder
+    (``pybullet_data.getDataPath()``; generated scenes use these names). Any other
+    reference resolves against ``scene_dir``, the scene folder (for an ``.npz``, the
+    folder holding it). The file must exist there, and neither form may leave its folder
+    (after resolving ``..`` and symbolic links). With ``scene_dir`` None (a scene in
+    memory) a relative path is only checked not to climb out.
+    """
     if not isinstance(urdf, str) or not urdf:
-        raise SceneFormatError(source, field, f"expected a non-empty string, got {urdf!r}")
+        raise SceneFormatError(source, field, f"expected a non-empty string, got {_brief(urdf)}")
     if urdf.startswith(PYBULLET_DATA_PREFIX):
         inner = urdf[len(PYBULLET_DATA_PREFIX) :]
         _check_inside(inner, _pybullet_data_root(), source, field, "pybullet_data")
@@ -200,14 +232,16 @@ def _pybullet_data_root() -> Path | None:
 
 def _check_inside(relative: str, root: Path | None, source: str, field: str, where: str) -> None:
     if Path(relative).is_absolute() or relative.startswith(("/", "\\")) or ":" in relative:
-        raise SceneFormatError(source, field, f"expected a relative path inside {where}, got {relative!r}")
+        raise SceneFormatError(source, field, f"expected a relative path inside {where}, got {_brief(relative)}")
     parts = Path(relative).parts
     if ".." in parts and root is None:
-        raise SceneFormatError(source, field, f"path {relative!r} leaves {where}")
+        raise SceneFormatError(source, field, f"path {_brief(relative)} leaves {where}")
     if root is not None:
         resolved = (root / relative).resolve()
         if not resolved.is_relative_to(root.resolve()):
-            raise SceneFormatError(source, field, f"path {relative!r} leaves {where}")
+            raise SceneFormatError(source, field, f"path {_brief(relative)} leaves {where}")
+        if not resolved.is_file():
+            raise SceneFormatError(source, field, f"file {_brief(relative)} does not exist in {where}")
 
 
 def _parse_objects(value: object, scene_dir: Path | None, source: str) -> tuple[SceneObject, ...]:
@@ -303,6 +337,8 @@ def load_scene(path: str | os.PathLike[str]) -> Scene:
             raise SceneFormatError(
                 SEGMENTATION_PNG, "ids", f"expected only object ids {sorted(known)}, found {unknown}"
             )
+    if not np.any(depth_raw):
+        raise SceneFormatError(DEPTH_PNG, "depth", "no valid depth (every pixel is 0)")
     depth = depth_raw.astype(np.float32) / np.float32(fields["depth_scale"])
     return Scene(
         rgb=cv2.cvtColor(rgb_bgr, cv2.COLOR_BGR2RGB),
@@ -474,14 +510,20 @@ def load_npz(path: str | os.PathLike[str]) -> Scene:
     for key in ("rgb", "depth", "scene_json"):
         if key not in arrays:
             raise SceneFormatError(path.name, key, "required array is missing")
-    try:
-        data_json = json.loads(str(arrays["scene_json"]))
-    except json.JSONDecodeError as exc:
-        raise SceneFormatError(path.name, "scene_json", "expected valid JSON") from exc
-    fields = parse_scene_json(data_json, None, path.name)
-    height, width = np.asarray(arrays["depth"]).shape[:2]
+    if arrays["scene_json"].dtype.kind != "U" or arrays["scene_json"].ndim != 0:
+        raise SceneFormatError(path.name, "scene_json", "expected one JSON string")
+    data_json = _parse_json(str(arrays["scene_json"]), path.name, "scene_json")
+    if not isinstance(data_json, dict):
+        raise SceneFormatError(path.name, "scene_json", "expected a JSON object")
+    fields = parse_scene_json(data_json, path.parent.resolve(), path.name)
+    depth = np.asarray(arrays["depth"])
+    if depth.ndim != 2 or depth.dtype.kind not in "fiu":
+        raise SceneFormatError(path.name, "depth", f"expected an (H, W) numeric array, got {depth.shape} {depth.dtype}")
+    height, width = depth.shape
     if max(height, width) > MAX_IMAGE_SIDE:
         raise SceneFormatError(path.name, "depth", f"expected at most {MAX_IMAGE_SIDE} pixels a side")
+    if not np.any(np.isfinite(depth) & (depth > 0)):
+        raise SceneFormatError(path.name, "depth", "no valid depth (every pixel is 0 or NaN)")
     return Scene(
         rgb=arrays["rgb"],
         depth=arrays["depth"],
