@@ -11,7 +11,8 @@ import numpy as np
 from core.grasps import GraspSet, Prefilter
 
 if TYPE_CHECKING:
-    from app.records import Explanation
+    from app.contributions import ScoreBreakdown
+    from app.records import Explanation, FeatureRow
 
 LABEL_NAMES = {-1: "unlabeled", 0: "0 bad", 1: "1 mediocre", 2: "2 perfect"}
 UNLABELED = -1
@@ -49,17 +50,44 @@ def _value_text(value: float) -> str:
     return "nan" if not np.isfinite(value) else f"{value:.4g}"
 
 
-def explanation_text(rows: list[tuple[str, str]], explanation: Explanation) -> str:
-    """The whole inspector as text: summary, features by group with ratings, the plots' data."""
+def _interval_text(interval: tuple[float, float]) -> str:
+    lo, hi = interval
+    if not np.isfinite(lo):
+        return f"≤ {hi:.3g}"
+    if not np.isfinite(hi):
+        return f"≥ {lo:.3g}"
+    return f"{lo:.3g}–{hi:.3g}"
+
+
+def band_text(row: FeatureRow) -> str:
+    """A feature's indicator bands, e.g. "green 0.04–0.08 · yellow 0.01–0.04, 0.08–0.1 m"; "" without."""
+    parts = []
+    for name, band in (("green", row.green), ("yellow", row.yellow)):
+        if band:
+            parts.append(f"{name} " + ", ".join(_interval_text(i) for i in band))
+    if not parts:
+        return ""
+    return " · ".join(parts) + (f" {row.unit}" if row.unit else "") + " · else red"
+
+
+def explanation_text(
+    rows: list[tuple[str, str]], explanation: Explanation, breakdown: ScoreBreakdown | None = None
+) -> str:
+    """The whole inspector as text: summary, the score's contributions, features by group with
+    ratings, bands and meaning, the plots' data."""
     lines = [f"{name:<10} {value}" for name, value in rows]
+    if breakdown is not None:
+        lines.append("")
+        lines.append(breakdown.text())
     group = None
     for feature in explanation.features:
         if feature.group != group:
             group = feature.group
             lines.append(f"\n[{group}]")
-        rating = feature.rating or ""
+        rating = feature.rating or "no band"
         value = f"{_value_text(feature.value)} {feature.unit}"
-        lines.append(f"  {feature.name:<34} {value:>16}  {rating}")
+        bands = band_text(feature)
+        lines.append(f"  {feature.name:<34} {value:>16}  {rating:<7} {feature.meaning}" + (f" ({bands})" if bands else ""))
     lines.append(f"\ncontact line angle  {explanation.line_angle_deg:.1f} deg (image frame)")
     for image, operators in explanation.peaks.items():
         for operator, peaks in operators.items():

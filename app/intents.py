@@ -51,13 +51,18 @@ class SetFill(Intent):
 
 
 @dataclass(frozen=True)
-class SetSampleSize(Intent):
+class SetShowFrustum(Intent):
     value: object
 
 
 @dataclass(frozen=True)
-class SetSeed(Intent):
-    value: object
+class FrameObjects(Intent):
+    """Move this client's camera to frame the scene's objects."""
+
+
+@dataclass(frozen=True)
+class FrameSelection(Intent):
+    """Move this client's camera to frame the selected candidate."""
 
 
 @dataclass(frozen=True)
@@ -67,7 +72,14 @@ class SetRanker(Intent):
 
 @dataclass(frozen=True)
 class Replan(Intent):
-    """Run the planner again with the state's sample size and seed (costs off the defaults)."""
+    """Run the planner again with the sample size and seed as typed (costs off the defaults).
+
+    ``sample_size`` and ``seed`` are the boxes' texts when Re-plan (or Enter) was pressed;
+    None keeps the state's value.
+    """
+
+    sample_size: object = None
+    seed: object = None
 
 
 # ---------------------------------------------------------------- colour, filters, selection (view)
@@ -80,7 +92,8 @@ class SetColorBy(Intent):
 
 @dataclass(frozen=True)
 class SetTopN(Intent):
-    value: object
+    value: object  # as typed
+    submitted: bool = False  # Enter pressed: text that is not a whole number gets a notice too
 
 
 @dataclass(frozen=True)
@@ -90,6 +103,19 @@ class SetRangeFeature(Intent):
 
 @dataclass(frozen=True)
 class SetRange(Intent):
+    value: object
+
+
+@dataclass(frozen=True)
+class SetRangeTyped(Intent):
+    """The range filter's minimum and maximum as typed in its boxes (applied on Enter)."""
+
+    lo: object
+    hi: object
+
+
+@dataclass(frozen=True)
+class SetDensity(Intent):
     value: object
 
 
@@ -177,6 +203,7 @@ class AskLabeler(Intent):
 @dataclass(frozen=True)
 class SignIn(Intent):
     name: object
+    token: object = None  # the sign-in dialog's token box, when the server has a token
 
 
 @dataclass(frozen=True)
@@ -202,7 +229,8 @@ class SetFollow(Intent):
 
 @dataclass(frozen=True)
 class RunSim(Intent):
-    pass
+    play: bool = False  # set by the server's widget: Space plays the replay once; the button waits for Play
+
 
 
 @dataclass(frozen=True)

@@ -30,8 +30,9 @@ def _layout(title: str, xaxis: str, yaxis: str) -> dict[str, Any]:
         "margin": PLOT_MARGIN,
         "xaxis": {"title": {"text": xaxis}},
         "yaxis": {"title": {"text": yaxis}},
-        "legend": {"orientation": "h", "y": -0.3, "font": {"size": 9}},
-        "height": 240,
+        "legend": {"orientation": "h", "y": -0.35, "font": {"size": 9}},
+        "showlegend": True,
+        "height": 260,
     }
 
 
@@ -41,6 +42,22 @@ def _vline(x: float, color: str, dash: str = "solid", width: float = 1.0) -> dic
         "type": "line", "x0": x, "x1": x, "y0": 0, "y1": 1, "yref": "paper",
         "line": {"color": color, "dash": dash, "width": width},
     }
+
+
+def _legend_line(name: str, color: str, dash: str = "solid", width: float = 1.0) -> dict[str, Any]:
+    """A legend entry for a line drawn as a layout shape (shapes have no legend of their own)."""
+    return {
+        "type": "scatter", "x": [None], "y": [None], "mode": "lines", "name": name,
+        "line": {"color": color, "dash": dash, "width": width}, "hoverinfo": "skip",
+    }
+
+
+SHAPE_LEGEND = (  # every line style the histograms draw as a shape
+    ("1st peak", PEAK_COLORS[0], "dot", 1.0),
+    ("2nd peak", PEAK_COLORS[1], "dot", 1.0),
+    ("contact line", LINE_COLOR, "solid", 2.0),
+    ("contact line + 180°", LINE_COLOR, "dash", 1.0),
+)
 
 
 def _figure(data: list[dict[str, Any]], layout: dict[str, Any]) -> go.Figure:
@@ -65,6 +82,7 @@ def histogram_figure(explanation: Explanation, image: str, contact: int) -> go.F
         })
         angles = explanation.peaks[image][operator].angles_deg[contact]
         shapes += [_vline(float(a), PEAK_COLORS[rank], "dot") for rank, a in enumerate(angles) if np.isfinite(a)]
+    data += [_legend_line(*entry) for entry in SHAPE_LEGEND]
     line_angle = explanation.line_angle_deg % 360.0
     shapes.append(_vline(line_angle, LINE_COLOR, width=2.0))
     shapes.append(_vline((line_angle + 180.0) % 360.0, LINE_COLOR, "dash"))

@@ -24,6 +24,8 @@ class FeatureRow:
     meaning: str
     value: float
     rating: str | None  # "red" | "yellow" | "green" | None (not interpretable)
+    green: tuple[tuple[float, float], ...] = ()  # inclusive intervals of the green band
+    yellow: tuple[tuple[float, float], ...] = ()
 
 
 @dataclass(frozen=True)
@@ -117,6 +119,8 @@ class Explanation:
                 FeatureRow(
                     str(f["name"]), str(f["group"]), str(f["unit"]), str(f["meaning"]), float(f["value"]),
                     f.get("rating") or None,
+                    tuple((float(a), float(b)) for a, b in f.get("green", ())),
+                    tuple((float(a), float(b)) for a, b in f.get("yellow", ())),
                 )
                 for f in data["features"]
             ),

@@ -172,8 +172,8 @@ class ReplayPlayer:
         self.playing = False
         self._stop.set()
         with self._lock:
-            if self._robot is not None:
-                self._robot.remove()
+            # Removing the root removes the robot's frames and meshes with it: removing them
+            # one by one as well (ViserUrdf.remove) warned once per node already gone.
             if self._robot_root is not None:
                 self._robot_root.remove()
             for handle in self._objects:

@@ -29,6 +29,11 @@ class ViewStyle:
     table_cell: float = 0.05
     frustum_scale: float = 0.08
     frustum_image_side: int = 320  # px, the frustum's image is downsized to this width
+    object_margin: float = 0.005  # m above the table: a point counts as an object's without a segmentation
+    view_fov: float = 1.0  # rad, the vertical field of view assumed when framing (viser's default is ~1.3)
+    min_view_distance: float = 0.3  # m
+    view_elevation_deg: tuple[float, float] = (35.0, 65.0)  # framing views stay within these elevations
+    selection_view_distance: float = 0.25  # m, "Frame selection"
 
 
 def grid_stride(height: int, width: int, max_points: int) -> int:
@@ -64,9 +69,11 @@ def depth_false_colour(depth: npt.NDArray[np.float32]) -> npt.NDArray[np.uint8]:
 
 
 def draw_scene(
-    scene_api: viser.SceneApi, scene: Scene, depth: npt.NDArray[np.float32], style: ViewStyle
-) -> None:
-    """Add (or replace) the scene's nodes: cloud, table plane, camera frustum and robot base."""
+    scene_api: viser.SceneApi, scene: Scene, depth: npt.NDArray[np.float32], style: ViewStyle,
+    show_frustum: bool = False,
+) -> viser.CameraFrustumHandle:
+    """Add (or replace) the scene's nodes: cloud, table plane, camera frustum (hidden unless
+    ``show_frustum``) and robot base. Returns the frustum's handle, to toggle it."""
     points, colors = cloud_arrays(scene, depth, style.max_points)
     scene_api.add_point_cloud(
         CLOUD_NODE, points=points, colors=colors, point_size=style.point_size,
@@ -86,30 +93,58 @@ def draw_scene(
         interpolation=cv2.INTER_AREA,
     )
     wxyz, position = pose_of(scene.T_world_cam)
-    scene_api.add_camera_frustum(
+    frustum = scene_api.add_camera_frustum(
         CAMERA_NODE, fov=float(fov), aspect=width / height, scale=style.frustum_scale,
         image=image, wxyz=wxyz, position=position, color=(60, 60, 200), thickness=0.002, cast_shadow=False,
-        receive_shadow=False,
+        receive_shadow=False, visible=show_frustum,
     )
     wxyz, position = pose_of(scene.T_world_robot)
     scene_api.add_frame(ROBOT_NODE, axes_length=0.1, axes_radius=0.004, wxyz=wxyz, position=position)
+    return frustum
 
 
-def view_camera(
-    scene: Scene, azimuth_offset_deg: float = 70.0, elevation_deg: float = 55.0, distance: float = 0.8
+def object_points(scene: Scene, style: ViewStyle = ViewStyle()) -> npt.NDArray[np.float64]:
+    """(M, 3) world points of the objects: segmented pixels (id > 0), or, without a
+    segmentation, the points more than ``style.object_margin`` above the table. Falls back
+    to every point when neither gives any."""
+    points, pixels = scene.points_world(with_pixels=True)
+    if scene.segmentation is not None:
+        on_object = scene.segmentation[pixels[:, 0], pixels[:, 1]] > 0
+    else:
+        on_object = points[:, 2] > scene.table_z + style.object_margin
+    return points[on_object] if on_object.any() else points
+
+
+def framing_view(
+    target: npt.NDArray[np.float64], radius: float, towards: npt.NDArray[np.float64], style: ViewStyle = ViewStyle(),
+    distance: float | None = None,
 ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
-    """A good initial viewpoint: (position, look_at).
-
-    It looks at the median of the cloud from the scene camera's side, turned by
-    ``azimuth_offset_deg`` so that the camera's frustum and image stay in view instead
-    of covering it.
-    """
-    points = scene.points_world()
-    target = np.median(points, axis=0) if len(points) else scene.T_world_cam[:3, 3]
-    towards_camera = scene.T_world_cam[:3, 3] - target
-    azimuth = np.arctan2(towards_camera[1], towards_camera[0]) + np.deg2rad(azimuth_offset_deg)
-    elevation = np.deg2rad(elevation_deg)
+    """(position, look_at) of a camera that sees a sphere (``target``, ``radius`` m) whole,
+    looking from the direction ``towards`` (e.g. the sensor), its elevation kept within
+    ``style.view_elevation_deg``."""
+    direction = np.asarray(towards, dtype=np.float64)
+    horizontal = float(np.hypot(direction[0], direction[1]))
+    azimuth = float(np.arctan2(direction[1], direction[0])) if horizontal > 1e-9 else 0.0
+    elevation = float(np.degrees(np.arctan2(direction[2], horizontal)))
+    lo, hi = style.view_elevation_deg
+    elevation = np.deg2rad(min(hi, max(lo, elevation)))
+    if distance is None:
+        distance = max(style.min_view_distance, 1.3 * radius / np.tan(style.view_fov / 2.0))
     offset = distance * np.array(
         [np.cos(elevation) * np.cos(azimuth), np.cos(elevation) * np.sin(azimuth), np.sin(elevation)]
     )
+    target = np.asarray(target, dtype=np.float64)
     return target + offset, target
+
+
+def view_camera(
+    scene: Scene, style: ViewStyle = ViewStyle()
+) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+    """The first view: (position, look_at) framing the objects, from the side the sensor saw them."""
+    points = object_points(scene, style)
+    if len(points) == 0:
+        target, radius = scene.T_world_cam[:3, 3] + scene.T_world_cam[:3, 2] * 0.5, 0.2
+    else:
+        lo, hi = np.percentile(points, [2, 98], axis=0)
+        target, radius = (lo + hi) / 2.0, float(np.linalg.norm(hi - lo) / 2.0)
+    return framing_view(target, radius, scene.T_world_cam[:3, 3] - target, style)

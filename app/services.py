@@ -11,6 +11,7 @@ import dataclasses
 import logging
 import threading
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -19,6 +20,7 @@ import numpy.typing as npt
 
 from app.cache import LRU
 from app.config import ServeConfig
+from app.contributions import ScoreBreakdown, breakdown_of
 from app.records import Explanation, TrainReport, TrainRow
 from core.grasps import GraspSet
 from core.scene import Scene
@@ -39,6 +41,8 @@ logger = logging.getLogger("grasplab.app")
 HEURISTIC = "heuristic"
 SCENE_CACHE_SIZE = 8  # scenes (and their feature contexts) kept decoded in memory
 MODEL_CACHE_SIZE = 16
+INSPECT_CACHE_SIZE = 512  # candidates' explanations, pair images and plots kept
+LABELED_PLAN_CACHE_SIZE = 8  # plans joined with the scene's labeled keys
 SIM_SEED = 0  # the browser's sim runs are deterministic
 SIM_WORKERS = 2  # worker processes for "Run in sim"
 SIM_TIMEOUT_S = 300.0  # a trial is bounded by step counts; this only guards a hung worker
@@ -125,6 +129,15 @@ def grasps_nbytes(grasps: object) -> int:
     return max(1, sum(int(a.nbytes) for a in arrays if isinstance(a, np.ndarray)))
 
 
+@dataclass(frozen=True)
+class InspectorView:
+    """What the inspector shows for one candidate under one ranker (cached per key)."""
+
+    explanation: Explanation
+    breakdown: ScoreBreakdown | None
+    pair_image: npt.NDArray[np.uint8] | None
+
+
 class Services:
     """The shared back end of every session (thread-safe)."""
 
@@ -145,6 +158,9 @@ class Services:
         self._plans = LRU(max_bytes=config.plan_cache_bytes, weigh=grasps_nbytes)
         self._plan_locks: dict[tuple[str, int, int], threading.Lock] = {}
         self._contexts = LRU(SCENE_CACHE_SIZE)
+        self._explained = LRU(INSPECT_CACHE_SIZE)
+        self._figures = LRU(INSPECT_CACHE_SIZE)
+        self._labeled_plans = LRU(LABELED_PLAN_CACHE_SIZE)
         self._models: dict[str, Path] = {}
         self._loaded_models = LRU(MODEL_CACHE_SIZE)
         self._lock = threading.Lock()
@@ -209,6 +225,49 @@ class Services:
     # ------------------------------------------------------------------ planning
 
     def plan(self, name: str, sample_size: int, seed: int, progress: Progress | None = None) -> GraspSet:
+        """The planner's run of a catalogue scene, joined with every labeled candidate of the
+        scene the sample missed, so no label is ever hidden by a sample size or seed.
+
+        A pair's features depend only on the scene and its two pixels
+        (``core.planners.edge_pairs``), so the labeled pairs are computed directly
+        (``features_for_keys``) and appended after the sample.
+        """
+        grasps = self.sampled_plan(name, sample_size, seed, progress)
+        return self._with_labeled(name, grasps)
+
+    def _with_labeled(self, name: str, grasps: GraspSet) -> GraspSet:
+        from core.planners.edge_pairs import features_for_keys
+
+        labeled = set(self.label_records(name))
+        missing = sorted(labeled - set(grasps.keys.tolist()))
+        if not missing:
+            return grasps
+        cache_key = (name, id(grasps), len(grasps), tuple(missing))
+        joined = self._labeled_plans.get(cache_key)
+        if joined is not None:
+            return joined  # type: ignore[return-value]
+        scene, context = self.catalog.load(name), self.feature_context(name)
+        try:
+            extra = features_for_keys(scene, missing, self.planner_config, context=context)
+        except ValueError:  # a stored key this scene cannot make (e.g. a pixel without depth): one by one
+            parts = []
+            for key in missing:
+                try:
+                    parts.append(features_for_keys(scene, [key], self.planner_config, context=context))
+                except ValueError as exc:
+                    logger.warning("scene %r: labeled key %s not shown: %s", name, key, exc)
+            if not parts:
+                return grasps
+            extra = GraspSet.concat(parts)
+        if len(grasps) == 0:
+            joined = extra
+        else:
+            joined = GraspSet.concat([grasps, extra.with_scores(extra.quality)])
+        logger.info("scene %r: %d labeled candidates outside the sample added to the plan", name, len(extra))
+        self._labeled_plans.put(cache_key, joined)
+        return joined
+
+    def sampled_plan(self, name: str, sample_size: int, seed: int, progress: Progress | None = None) -> GraspSet:
         """The planner's run of a catalogue scene (cached by bytes, one run per settings at a time)."""
         from core.planners.edge_pairs import plan
 
@@ -261,6 +320,52 @@ class Services:
         data = explain(scene, grasps, key, self.planner_config, context=self.feature_context(name))
         return Explanation.from_core(data, table_z=scene.table_z, rgb=scene.rgb)
 
+    def _model(self, ranker: str) -> object | None:
+        """The loaded model of a registered ranker (None for the heuristic)."""
+        from core.ranking import load_model
+
+        if ranker == HEURISTIC:
+            return None
+        model = self._loaded_models.get(ranker)
+        if model is None:
+            with self._lock:
+                path = self._models.get(ranker)
+            if path is None:
+                raise ValueError(f"Ranker: unknown model {ranker!r}")
+            model = load_model(path)
+            self._loaded_models.put(ranker, model)
+        return model
+
+    def _explanation(self, name: str, grasps: GraspSet, key: str) -> tuple[Explanation, npt.NDArray[np.uint8] | None]:
+        """A candidate's explanation and pair image (cached per scene and key: a pair's
+        explanation depends only on the scene and its two pixels)."""
+        from app.plots import pair_image
+
+        cached = self._explained.get((name, key))
+        if cached is None:
+            explanation = self.explain(name, grasps, key)
+            cached = (explanation, pair_image(explanation))
+            self._explained.put((name, key), cached)
+        return cached  # type: ignore[return-value]
+
+    def inspect(self, name: str, grasps: GraspSet, index: int, ranker: str) -> InspectorView:
+        """The inspector's content for candidate ``index`` under ``ranker`` (cached)."""
+        key = str(grasps.keys[index])
+        explanation, image = self._explanation(name, grasps, key)
+        model = self._model(ranker)
+        breakdown = breakdown_of(ranker, model, grasps.features[index], grasps.feature_names)
+        return InspectorView(explanation, breakdown, image)
+
+    def figures(self, name: str, grasps: GraspSet, key: str) -> list:
+        """The inspector's plots of one candidate (plotly figures, cached per scene and key)."""
+        from app.plots import explanation_figures
+
+        figures = self._figures.get((name, key))
+        if figures is None:
+            figures = explanation_figures(self._explanation(name, grasps, key)[0])
+            self._figures.put((name, key), figures)
+        return figures  # type: ignore[return-value]
+
     # ------------------------------------------------------------------ labels
 
     def store_name(self, name: str) -> str:
@@ -294,6 +399,14 @@ class Services:
         if self.store.scene(store_name) is None:
             return {}
         return {key: (rec.value, rec.source) for key, rec in self.store.current_label_records(store_name).items()}
+
+    def label_record(self, name: str, key: str) -> tuple[int, str] | None:
+        """One candidate's current label of a catalogue scene: (value, winning source), or None."""
+        store_name = self.store_name(name)
+        if self.store.scene(store_name) is None:
+            return None
+        record = self.store.current_label(store_name, key)
+        return None if record is None else (record.value, record.source)
 
     def label_sources(self, name: str | None, key: str) -> dict[str, tuple[int, str]]:
         """A candidate's label per source: source -> (value, labeler)."""

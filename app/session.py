@@ -14,6 +14,7 @@ from __future__ import annotations
 import logging
 import queue
 import threading
+import time
 import uuid
 from collections.abc import Callable
 
@@ -44,23 +45,28 @@ from app.records import TRAIN_SAVE_BEST, TRAIN_SAVE_OPTIONS
 from app.services import Services
 from app.state import (
     ADVANCE_MODES,
+    DENSITY_OPTIONS,
     FILL_MODES,
     MAX_TOP_N,
     NO_RANGE,
     ORDER_MODES,
     SIM_MODES,
     SPEEDS,
+    VIEW_KEY,
     ClientState,
     DepthView,
     color_options,
     compute_mask,
     counts_line,
+    drawn_mask,
     feature_bounds,
     index_of_key,
     labels_of,
     next_unlabeled_target,
+    nothing_shown_reason,
     progress_percent,
     range_options,
+    resume_view,
     selected_key,
     step_target,
 )
@@ -70,6 +76,10 @@ from core.grasps import GraspSet
 
 logger = logging.getLogger("grasplab.app")
 MAX_PENDING = 256  # intents queued per client; beyond this a flood is dropped
+RESUME_SAVE_S = 0.5  # s: where a labeler left off is written at most this often (when idle)
+SELECTION_RADIUS = 0.12  # m framed around the selected candidate ("Frame selection")
+REPLAY_RADIUS = 0.25  # m framed around the grasp during a replay (hand and object)
+REPLAY_LIFT_CENTRE = 0.07  # m above the grasp: the middle of the lift (sim.execute lifts 15 cm)
 USER_ERRORS = (GraspLabError, ValueError, FileNotFoundError, PermissionError, TimeoutError)
 NOTICE_SECONDS = 6.0
 ERROR_SECONDS = 12.0
@@ -86,7 +96,7 @@ TITLES = {  # notification title of a failed intent
     i.Prelabel: "Could not pre-label",
     i.Train: "Training failed",
     i.SignIn: "Could not set the labeler",
-    i.SubmitToken: "Could not unlock",
+    i.SubmitToken: "Not unlocked",
     i.SetPresent: "Could not present",
     i.RunSim: "Simulation failed",
 }
@@ -114,6 +124,11 @@ class Session:
         self._closed = False
         self._planning = False
         self._simulating = False
+        self._resume_dirty = False  # where the labeler left off changed and is not yet written
+        self._resume_saved_at = 0.0
+        self._resume_timer: threading.Timer | None = None
+        self._drawn: np.ndarray | None = None  # (N,) bool, the glyphs drawn
+        self._presenting = False  # this client presented when last told
         self.labeling = LabelingPanel(client, self.dispatch, token_box=gate.required)
         self.scene_panel = ScenePanel(client, self.dispatch, services.catalog.names(), services.default_scene)
         self.inspection = InspectionPanel(client, self.dispatch, self.state, services.bounds, services.ranker_names())
@@ -153,11 +168,17 @@ class Session:
         self._later(self._open_start_scene)
 
     def close(self) -> None:
-        """The client has gone: stop the worker and drop references."""
+        """The client has gone: write where the labeler left off, stop the worker, drop references."""
         self._closed = True
         self._queue.put(None)
+        if self._resume_timer is not None:
+            self._resume_timer.cancel()
         self.sim.close()
         with self._lock:
+            try:
+                self._write_resume()
+            except Exception:  # the store may be closing with the server
+                logger.debug("could not save the resume of client %d", self.client_id, exc_info=True)
             self.candidates.close()
             self.labeling.close()
             self.state = ClientState()
@@ -174,6 +195,8 @@ class Session:
                 if self._closed:
                     return
                 self._apply(item)
+                if self._resume_dirty and self._queue.empty():
+                    self._idle_resume()
 
     def _apply(self, item: object) -> None:
         title = TITLES.get(type(item), "Could not do that")  # type: ignore[arg-type]
@@ -187,6 +210,10 @@ class Session:
         except Refused as refused:
             logger.warning("client %d: %s", self.client_id, refused)
             self._notify(refused.title, str(refused), "yellow", NOTICE_SECONDS)
+            self._render_controls()
+        except validate.Rejected as rejected:  # a value outside the widget's offer: say so, keep the state
+            logger.info("client %d: %s", self.client_id, rejected)
+            self._notify("Not applied", str(rejected), "yellow", NOTICE_SECONDS)
             self._render_controls()
         except USER_ERRORS as exc:
             logger.warning("%s: %s", title, exc)
@@ -240,6 +267,10 @@ class Session:
         if self.state.grasps is not None:
             self.labeling.render_progress(progress_percent(self.state), counts_line(self.state))
 
+    def _render_count(self) -> None:
+        drawn = self._drawn
+        self.inspection.render_count(self.state, int(drawn.sum()) if drawn is not None else None)
+
     def _recolor(self) -> None:
         state = self.state
         if state.grasps is None:
@@ -254,11 +285,19 @@ class Session:
         if state.grasps is None:
             return
         state.mask = compute_mask(state)
-        self.candidates.set_mask(state.grasps, state.mask)
+        self._redraw()
         self.client.flush()
-        self.inspection.render_count(state)
+        self._render_count()
         self._render_progress()
         self._save_resume()
+
+    def _redraw(self) -> None:
+        """Draw the glyphs the filters and the density let through (sends only a change)."""
+        state = self.state
+        if state.grasps is None:
+            return
+        self._drawn = drawn_mask(state)
+        self.candidates.set_drawn(state.grasps, self._drawn)
 
     # ------------------------------------------------------------------ scene
 
@@ -292,8 +331,10 @@ class Session:
         state.grasps, state.grasps_scene, state.selected = None, None, None
         state.labels = np.zeros(0, dtype=np.int64)
         state.mask = np.zeros(0, dtype=bool)
+        self._drawn = None
         self.candidates.clear_selected()
         self.inspector.clear()
+        self.inspection.render_key(None)  # a key of the previous scene means nothing here
         self.scene_panel.render(state)
         self._refresh_depth(frame_camera=True)
         self._plan()
@@ -309,7 +350,7 @@ class Session:
             depth = filter_depth(scene.depth, DepthFilterConfig(median=view.median, fill=view.fill)).depth
         else:
             depth = scene.depth
-        self.scene_panel.show_scene(scene, depth, self.config.style, frame_camera)
+        self.scene_panel.show_scene(scene, depth, self.config.style, frame_camera, self.state.show_frustum)
 
     def on_set_depth_filtered(self, intent: i.SetDepthFiltered) -> None:
         self.require(Permission.VIEW, "Filter the depth")
@@ -330,26 +371,59 @@ class Session:
         self.state.depth_view = DepthView(view.filtered, view.median, validate.choice(intent.value, FILL_MODES, "Hole fill"))
         self._refresh_depth()
 
+    def on_set_show_frustum(self, intent: i.SetShowFrustum) -> None:
+        self.require(Permission.VIEW, "Camera frustum")
+        self.state.show_frustum = validate.flag(intent.value, "Camera frustum")
+        self.scene_panel.render(self.state)
+        self.client.flush()
+
+    def on_frame_objects(self, intent: i.FrameObjects) -> None:
+        self.require(Permission.VIEW, "Frame objects")
+        if self.state.scene is not None:
+            self.scene_panel.frame_objects(self.state.scene)
+
+    def on_frame_selection(self, intent: i.FrameSelection) -> None:
+        self.require(Permission.VIEW, "Frame selection")
+        state = self.state
+        if state.scene is None or state.grasps is None or state.selected is None:
+            self._notify("Nothing selected", nothing_shown_reason(state), None, 4.0)
+            return
+        self.scene_panel.frame_point(state.scene, state.grasps.T_world_grasp[state.selected, :3, 3], SELECTION_RADIUS)
+
     # ------------------------------------------------------------------ planning and ranking
 
-    def on_set_sample_size(self, intent: i.SetSampleSize) -> None:
-        self.require(Permission.VIEW, "Sample size")
-        bounds = self.services.bounds
-        self.state.sample_size = validate.integer(intent.value, bounds.min_sample_size, bounds.max_sample_size, "Sample size")
-
-    def on_set_seed(self, intent: i.SetSeed) -> None:
-        self.require(Permission.VIEW, "Seed")
-        self.state.seed = validate.integer(intent.value, 0, self.services.bounds.max_seed, "Seed")
+    def _typed_planner(self, intent: i.Replan) -> tuple[int, int]:
+        """The sample size and seed typed in the boxes (Rejected, with the allowed range, if not)."""
+        bounds, state = self.services.bounds, self.state
+        sample_size, seed = state.sample_size, state.seed
+        if intent.sample_size is not None:
+            sample_size = int(validate.typed_number(
+                intent.sample_size, bounds.min_sample_size, bounds.max_sample_size, "Sample size", kept=state.sample_size
+            ))
+        if intent.seed is not None:
+            seed = int(validate.typed_number(intent.seed, 0, bounds.max_seed, "Seed", kept=state.seed))
+        return sample_size, seed
 
     def on_replan(self, intent: i.Replan) -> None:
-        defaults = self.services.planner_defaults
-        at_defaults = (self.state.sample_size, self.state.seed) == (defaults.sample_size, defaults.seed)
-        self.require(Permission.VIEW if at_defaults else Permission.PLAN, "Re-plan")
+        wanted = self._replan_wanted(intent)
+        self.require(Permission.PLAN if wanted is not None and not self._at_defaults(wanted) else Permission.VIEW, "Re-plan")
+        self.state.sample_size, self.state.seed = self._typed_planner(intent)  # a refused value: a notice, no plan
         if self._planning:
             self._notify("Planner busy", "A planner run is already in progress.", "yellow", 5.0)
             return
         self.state.pending_key = selected_key(self.state) if self.state.pending_key is None else self.state.pending_key
         self._plan()
+
+    def _replan_wanted(self, intent: i.Replan) -> tuple[int, int] | None:
+        """The (sample size, seed) a Re-plan asks for, or None when a typed value is refused."""
+        try:
+            return self._typed_planner(intent)
+        except validate.Rejected:
+            return None
+
+    def _at_defaults(self, settings: tuple[int, int]) -> bool:
+        defaults = self.services.planner_defaults
+        return settings == (defaults.sample_size, defaults.seed)
 
     def _plan(self) -> None:
         """Plan the state's scene in a job thread; the newest request wins."""
@@ -396,7 +470,10 @@ class Session:
         """Draw a (re)ranked run: rebuild the glyph node once, colour and filter it, select ``key``."""
         state = self.state
         state.grasps, state.grasps_scene, state.selected = grasps, state.scene_name, None
+        state.ranked = grasps.order()
         state.labels, state.sources = labels_of(grasps, self.services.label_records(state.scene_name))
+        if state.pending_color_by is not None:
+            state.color_by, state.pending_color_by = state.pending_color_by, None
         if state.color_by not in color_options(state):
             state.color_by = "score"
         if state.pending_filters is not None:
@@ -406,12 +483,14 @@ class Session:
             state.filters = FilterState(state.filters.top_n, None, labels=state.filters.labels,
                                         hide_prefiltered=state.filters.hide_prefiltered)
         state.mask = compute_mask(state)
+        self._drawn = drawn_mask(state)
         colors, legend = candidate_colors(grasps, state.labels, state.color_by, self.services.units)
-        self.candidates.show(grasps, colors, state.mask)
+        self.candidates.show(grasps, colors, self._drawn)
+        self.inspection.render_planner(state, self.services.ranker_names())
         self.inspection.render_options(state, feature_bounds(grasps, state.filters.range_feature))
         self.inspection.render_filters(state)
         self.inspection.render_legend(legend)
-        self.inspection.render_count(state)
+        self._render_count()
         self.inspection.render_key(None)
         self.inspector.clear()
         self._render_progress()
@@ -453,8 +532,38 @@ class Session:
 
     def on_set_top_n(self, intent: i.SetTopN) -> None:
         self.require(Permission.VIEW, "Filter")
-        self.state.filters.top_n = validate.integer(intent.value, 0, MAX_TOP_N, "Top N")
+        filters = self.state.filters
+        try:
+            top_n = int(validate.typed_number(intent.value, 0, MAX_TOP_N, "Top N", kept=filters.top_n))
+        except validate.Rejected as rejected:
+            if not intent.submitted and not validate.is_number(intent.value):
+                return  # still typing ("", "-"): only Enter reports text that is not a number
+            raise rejected
+        if top_n != filters.top_n:
+            filters.top_n = top_n
+            self._refilter()
+
+    def on_set_range_typed(self, intent: i.SetRangeTyped) -> None:
+        self.require(Permission.VIEW, "Filter")
+        filters = self.state.filters
+        if filters.range_feature is None:
+            raise validate.Rejected("Range: choose a feature in Range on first")
+        lo, hi = feature_bounds(self.state.grasps, filters.range_feature)
+        low = validate.typed_number(intent.lo, lo, hi, "Range min", kept=filters.range_lo, whole=False)
+        high = validate.typed_number(intent.hi, lo, hi, "Range max", kept=filters.range_hi, whole=False)
+        if low > high:
+            raise validate.Rejected(f"Range: min {low:.4g} is above max {high:.4g}; nothing changed")
+        filters.range_lo, filters.range_hi = float(low), float(high)
+        self.inspection.render_filters(self.state)
         self._refilter()
+
+    def on_set_density(self, intent: i.SetDensity) -> None:
+        self.require(Permission.VIEW, "Glyphs drawn")
+        self.state.density = validate.choice(intent.value, DENSITY_OPTIONS, "Glyphs drawn")
+        self._redraw()
+        self.client.flush()
+        self._render_count()
+        self._save_resume()
 
     def on_set_range_feature(self, intent: i.SetRangeFeature) -> None:
         self.require(Permission.VIEW, "Filter")
@@ -476,6 +585,7 @@ class Session:
             raise validate.Rejected("Range: choose a feature in Range on first")
         lo, hi = feature_bounds(self.state.grasps, filters.range_feature)
         filters.range_lo, filters.range_hi = validate.value_range(intent.value, lo, hi, "Range")
+        self.inspection.render_filters(self.state)  # the typed boxes show the thumbs' values
         self._refilter()
 
     def on_set_label_filter(self, intent: i.SetLabelFilter) -> None:
@@ -519,28 +629,37 @@ class Session:
         self._select(self.state.grasps.index_of(key))
 
     def _select(self, index: int, share: bool = True) -> None:
-        """Select a candidate: draw it full size and fill the inspector."""
+        """Select a candidate: draw it as the hand and fill the inspector (its plots follow
+        once the queue is idle, so a burst of keys never waits for plots it leaves behind)."""
         state = self.state
         grasps, name = state.grasps, state.grasps_scene
         if grasps is None or name is None or not 0 <= index < len(grasps):
             return
         key = str(grasps.keys[index])
-        explanation = self.services.explain(name, grasps, key)
+        view = self.services.inspect(name, grasps, index, state.ranker)
         state.selected = index
-        self.candidates.show_selected(grasps, index, self.services.gripper, explanation.spheres_drawn())
+        self.candidates.show_selected(grasps, index, view.explanation.spheres_drawn(), visible=not self.sim.replaying)
         self.inspection.render_key(key)
         self.inspector.show(
-            grasps, index, int(state.labels[index]), state.sources.get(key), explanation,
-            self.services.label_sources(name, key),
+            grasps, index, int(state.labels[index]), state.sources.get(key), view.explanation,
+            self.services.label_sources(name, key), view.breakdown, view.pair_image,
         )
         self.client.flush()
         self._save_resume()
         if share:
             self._share_view()
+        self._later(lambda: self._plots_for(key))
 
-    def _reselect(self) -> None:
-        if self.state.selected is not None:
-            self._select(self.state.selected, share=False)
+    def _plots_for(self, key: str) -> None:
+        """Send the plots of ``key`` if it is still the selection (and they are not shown yet)."""
+        state = self.state
+        if selected_key(state) != key or self.inspector.plotted_key == key or state.grasps_scene is None:
+            return
+        if not self._queue.empty():  # more intents are waiting: plot once they are done
+            self._later(lambda: self._plots_for(key))
+            return
+        self.inspector.show_plots(key, self.services.figures(state.grasps_scene, state.grasps, key))
+        self.client.flush()
 
     # ------------------------------------------------------------------ labeling
 
@@ -548,7 +667,7 @@ class Session:
         state = self.state
         key = selected_key(state)
         if key is None or state.grasps_scene is None or state.grasps is None:
-            self._notify("Nothing selected", "Select a candidate first.", None, 4.0)
+            self._notify("Nothing selected", nothing_shown_reason(state), None, 4.0)
             return None
         return state.grasps_scene, key, state.grasps
 
@@ -561,7 +680,8 @@ class Session:
         value = validate.integer(intent.value, 0, 2, "Label")
         store_name = self.services.ensure_registered(scene, grasps)
         self.services.store.label(store_name, key, value, self.state.labeler, "human", session=self.session_id)  # type: ignore[arg-type]
-        self._after_write(store_name, advance=self.state.advance == "next unlabeled")
+        logger.info("label: %s %s = %d by %s", store_name, key, value, self.state.labeler)
+        self._after_write(store_name, (key,), advance=self.state.advance == "next unlabeled")
 
     def on_clear_label(self, intent: i.ClearLabel) -> None:
         self.require(Permission.LABEL, "Clear")
@@ -571,7 +691,8 @@ class Session:
         scene, key, grasps = target
         store_name = self.services.ensure_registered(scene, grasps)
         self.services.store.clear(store_name, key, self.state.labeler, "human", session=self.session_id)  # type: ignore[arg-type]
-        self._after_write(store_name, advance=False)
+        logger.info("label: %s %s cleared by %s", store_name, key, self.state.labeler)
+        self._after_write(store_name, (key,), advance=False)
 
     def on_undo(self, intent: i.Undo) -> None:
         self.require(Permission.LABEL, "Undo")
@@ -592,35 +713,53 @@ class Session:
         if event is None:
             self._notify(name, f"Nothing to {name.lower()}.", None, 3.0)
             return
-        self._after_write(store_name, advance=False)
-        index = index_of_key(self.state, event.key)
+        logger.info("label: %s %s %s by %s", store_name, event.key, name.lower(), self.state.labeler)
+        self.hub.publish(LabelsChanged(self.client_id, store_name))
+        self._labels_changed(store_name, (event.key,))
+        index = index_of_key(self.state, event.key)  # select the candidate it changed
         if index is not None:
             self._select(index)
+        else:
+            self._reselect()
 
-    def _after_write(self, store_name: str, advance: bool) -> None:
+    def _after_write(self, store_name: str, keys: tuple[str, ...], advance: bool) -> None:
         self.hub.publish(LabelsChanged(self.client_id, store_name))
-        self._labels_changed(store_name)
+        self._labels_changed(store_name, keys)
         if advance:
             target = next_unlabeled_target(self.state)
             if target is not None:
                 self._select(target)
-        else:
-            self._reselect()
+                return
+        self._reselect()
 
-    def _labels_changed(self, store_name: str) -> None:
-        """Labels of the scene the store knows as ``store_name`` changed: re-read them."""
+    def _labels_changed(self, store_name: str, keys: tuple[str, ...] | None = None) -> None:
+        """Labels of the scene the store knows as ``store_name`` changed: re-read those of
+        ``keys`` (all of them when None), update what depends on them."""
         state = self.state
         if state.grasps is None or state.grasps_scene is None:
             return
         if self.services.store_name(state.grasps_scene) != store_name:
             return
-        state.labels, state.sources = labels_of(state.grasps, self.services.label_records(state.grasps_scene))
+        if keys is None:
+            state.labels, state.sources = labels_of(state.grasps, self.services.label_records(state.grasps_scene))
+        else:
+            for key in keys:
+                index = index_of_key(state, key)
+                if index is None:
+                    continue
+                record = self.services.label_record(state.grasps_scene, key)
+                state.labels[index] = -1 if record is None else record[0]
+                if record is None:
+                    state.sources.pop(key, None)
+                else:
+                    state.sources[key] = record[1]
         if state.color_by == "label":
             self._recolor()
         if state.filters.labels != "all":
             self._refilter()
         else:
-            self.inspection.render_count(state)
+            self._redraw()  # a labeled candidate is always drawn
+            self._render_count()
             self._render_progress()
 
     def on_prelabel(self, intent: i.Prelabel) -> None:
@@ -670,6 +809,7 @@ class Session:
         if failure is not None:
             raise failure
         self.labeling.show_report(report)
+        logger.info("train: saved %s as %s by %s", report.selected, report.model_name, self.state.labeler)
         self.hub.publish(ModelsChanged(self.client_id, tuple(self.services.ranker_names())))
         self.state.ranker = report.model_name
         self.inspection.render_planner(self.state, self.services.ranker_names())
@@ -693,16 +833,22 @@ class Session:
             self.state.unlocked = False  # each name needs its own token
         self.labeling.remember(name)
         self._render_labeling()
+        if isinstance(intent.token, str) and intent.token.strip() and not self.state.unlocked:
+            self._unlock(intent.token)  # the dialog's token box; a wrong token leaves it read-only
+            return
         self._resume(name)
 
     def on_submit_token(self, intent: i.SubmitToken) -> None:
         self.require(Permission.VIEW, "Unlock")
+        self._unlock(intent.token)
+
+    def _unlock(self, token: object) -> None:
         if self.gate.per_labeler and self.state.labeler is None:
             raise ValueError("Token: sign in with your name first")
-        if not self.gate.check(intent.token, self.state.labeler):
+        if not self.gate.check(token, self.state.labeler):
             self.state.unlocked = False
             self._render_labeling()
-            raise ValueError("Token: wrong token")
+            raise ValueError("Wrong token: you can still look, but not label. Check the token and enter it again.")
         self.state.unlocked = True
         self._render_labeling()
         self._notify("Unlocked", "You can label now.", "green", 4.0)
@@ -722,11 +868,17 @@ class Session:
             return  # the scene is no longer offered
         filters = FilterState.from_dict(saved.filter_state)
         state = self.state
-        if scene != state.scene_name or state.grasps is None:
+        replan = self._restore_view(saved.filter_state.get(VIEW_KEY))
+        if scene != state.scene_name or state.grasps is None or replan:
             state.pending_key, state.pending_filters = saved.selected_key, filters
             if scene != state.scene_name:
                 self._open(scene)
+            elif replan:
+                self._plan()
             return
+        if state.pending_color_by is not None:
+            state.color_by, state.pending_color_by = state.pending_color_by, None
+            self._recolor()
         self._set_filters(filters)
         self.inspection.render_options(state, feature_bounds(state.grasps, state.filters.range_feature))
         self.inspection.render_filters(state)
@@ -735,15 +887,65 @@ class Session:
         if index is not None:
             self._select(index)
 
+    def _restore_view(self, saved: object) -> bool:
+        """Take the planner and view settings of a resume record (each checked against the
+        offer; a stale one is skipped). Returns whether the candidates must be planned again."""
+        if not isinstance(saved, dict):
+            return False
+        state, bounds = self.state, self.services.bounds
+        replan = False
+        try:
+            sample_size = validate.integer(saved.get("sample_size"), bounds.min_sample_size, bounds.max_sample_size, "Sample size")
+            seed = validate.integer(saved.get("seed"), 0, bounds.max_seed, "Seed")
+            if (sample_size, seed) != (state.sample_size, state.seed):
+                state.sample_size, state.seed, replan = sample_size, seed, True
+        except validate.Rejected:
+            pass
+        ranker = saved.get("ranker")
+        if isinstance(ranker, str) and ranker in self.services.ranker_names() and ranker != state.ranker:
+            state.ranker, replan = ranker, True
+        density = saved.get("density")
+        if isinstance(density, str) and density in DENSITY_OPTIONS:
+            state.density = density
+        color_by = saved.get("color_by")
+        if isinstance(color_by, str) and color_by != state.color_by:
+            state.pending_color_by = color_by  # checked against the options once the candidates are in
+        self.inspection.render_planner(state, self.services.ranker_names())
+        return replan
+
     def _save_resume(self) -> None:
-        """Remember this labeler's scene, selection and filters (writers only; a write)."""
+        """Note that where the labeler left off changed; it is written when the queue is idle."""
+        self._resume_dirty = True
+
+    def _idle_resume(self) -> None:
+        """Write the resume now if the last write is old enough, else a little later."""
+        wait = self._resume_saved_at + RESUME_SAVE_S - time.monotonic()
+        if wait <= 0:
+            self._write_resume()
+        elif self._resume_timer is None:
+            def due() -> None:
+                self._resume_timer = None
+                self._later(self._write_resume)
+
+            self._resume_timer = threading.Timer(wait, due)
+            self._resume_timer.daemon = True
+            self._resume_timer.start()
+
+    def _write_resume(self) -> None:
+        """Remember this labeler's scene, selection, filters and view settings (writers only; a write)."""
+        if not self._resume_dirty:
+            return
         state = self.state
         if state.labeler is None or state.grasps is None or state.grasps_scene is None or not self._may(Permission.LABEL):
+            self._resume_dirty = False
             return
         if state.pending_key is not None or state.pending_filters is not None:
             return  # a resume or follow is still under way
+        self._resume_dirty = False
+        self._resume_saved_at = time.monotonic()
         store_name = self.services.ensure_registered(state.grasps_scene, state.grasps)
-        self.services.store.save_resume(state.labeler, store_name, selected_key(state), state.filters.to_dict())
+        record = {**state.filters.to_dict(), VIEW_KEY: resume_view(state)}
+        self.services.store.save_resume(state.labeler, store_name, selected_key(state), record)
 
     # ------------------------------------------------------------------ sharing
 
@@ -751,6 +953,8 @@ class Session:
         value = validate.flag(intent.value, "Present to others")
         self.require(Permission.PRESENT if value else Permission.VIEW, "Present")
         if value:
+            if self.hub.presenter not in (None, self.client_id):
+                self._notify("Presenting", "You took over presenting: followers now see your view.", "blue", 5.0)
             self.hub.set_presenter(self.client_id, self.client_id)
             self._share_view()
         elif self.hub.presenter == self.client_id:
@@ -792,6 +996,12 @@ class Session:
         elif isinstance(event, ModelsChanged):
             self.inspection.render_planner(self.state, list(self.services.ranker_names()))
         elif isinstance(event, PresenterChanged):
+            if self._presenting and event.presenter not in (None, self.client_id):
+                self._notify(
+                    "No longer presenting", "Another labeler took over presenting; you now follow them "
+                    "(untick Follow presenter in Sharing to keep your own view).", "yellow", 8.0,
+                )
+            self._presenting = event.presenter == self.client_id
             self._render_sharing()
             view = self.hub.presenter_view
             if self._following() and view is not None:
@@ -801,7 +1011,7 @@ class Session:
                 self._follow(event.scene, event.key)
         elif isinstance(event, ReplayShared):
             if self._following():
-                self.sim.show_outcome(event.outcome, event.key, event.mode)
+                self._show_replay(event.outcome, event.key, event.mode, play=False)
 
     # ------------------------------------------------------------------ simulation
 
@@ -810,13 +1020,13 @@ class Session:
         state = self.state
         key, scene, grasps, index = selected_key(state), state.grasps_scene, state.grasps, state.selected
         if key is None or scene is None or grasps is None or index is None:
-            self._notify("Nothing selected", "Select a candidate first.", None, 4.0)
+            self._notify("Nothing selected", nothing_shown_reason(state), None, 4.0)
             return
         if self._simulating:
             self._notify("Simulation busy", "A simulation run is already in progress.", "yellow", 5.0)
             return
         self._simulating = True
-        mode = state.sim_mode
+        mode, play = state.sim_mode, bool(intent.play)
         self.sim.running(key, mode)
         T_world_grasp, width = grasps.T_world_grasp[index].copy(), float(grasps.width[index])
 
@@ -827,17 +1037,20 @@ class Session:
                 failure = exc
                 self._later(lambda: self._sim_finished(scene, key, mode, None, failure))
                 return
-            self._later(lambda: self._sim_finished(scene, key, mode, outcome, None))
+            self._later(lambda: self._sim_finished(scene, key, mode, outcome, None, play))
 
         threading.Thread(target=work, name="grasplab-sim", daemon=True).start()
 
-    def _sim_finished(self, scene: str, key: str, mode: str, outcome, failure: Exception | None) -> None:
+    def _sim_finished(
+        self, scene: str, key: str, mode: str, outcome, failure: Exception | None, play: bool = False
+    ) -> None:
         self._simulating = False
         self.sim.running(None, None)
         if failure is not None:
             self.sim.banner("")
             raise failure
-        self.sim.show_outcome(outcome, key, mode)
+        logger.info("sim: %s %s (%s mode): %s", scene, key, mode, outcome.sentence())
+        self._show_replay(outcome, key, mode, play)
         state = self.state
         if state.store_sim and self._may(Permission.LABEL) and state.grasps is not None and scene == state.grasps_scene:
             from sim.simlabel import label_from_fraction
@@ -846,8 +1059,18 @@ class Session:
             value = label_from_fraction(1.0 if outcome.success else 0.0)
             self.services.store.label(store_name, key, value, state.labeler or "sim", "sim", session=self.session_id)
             self.hub.publish(LabelsChanged(self.client_id, store_name))
-            self._labels_changed(store_name)
+            self._labels_changed(store_name, (key,))
         self.hub.publish(ReplayShared(self.client_id, outcome, key, mode))
+
+    def _show_replay(self, outcome, key: str | None, mode: str, play: bool) -> None:
+        """The outcome's banner and replay: the selected hand hidden, the camera on the grasp."""
+        if not self.sim.show_outcome(outcome, key, mode, play=play):
+            return
+        self.candidates.set_selected_visible(False)
+        trace = outcome.trace
+        if self.state.scene is not None and trace is not None:
+            target = trace.T_world_grasp[:3, 3] + np.array([0.0, 0.0, REPLAY_LIFT_CENTRE])
+            self.scene_panel.frame_point(self.state.scene, target, REPLAY_RADIUS)
 
     def on_set_sim_mode(self, intent: i.SetSimMode) -> None:
         self.require(Permission.VIEW, "Mode")
@@ -874,3 +1097,4 @@ class Session:
     def on_clear_replay(self, intent: i.ClearReplay) -> None:
         self.require(Permission.VIEW, "Replay")
         self.sim.clear()
+        self.candidates.set_selected_visible(self.state.selected is not None)

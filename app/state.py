@@ -19,12 +19,13 @@ from app.view_model import (
     FilterState,
     feature_column,
     filter_mask,
-    filtered_order,
 )
 from core.grasps import GraspSet
 from core.scene import Scene
 
-ORDER_MODES = ("score", "filtered")
+ORDER_MODES = ("score", "quality")  # both walk the shown candidates, best first
+DENSITY_OPTIONS = ("300", "1,000", "3,000", "all")  # glyphs drawn: the best by score, and every labeled one
+DEFAULT_DENSITY = "300"
 ADVANCE_MODES = ("next unlabeled", "stay")
 FILL_MODES = ("far", "linear", "none")
 SIM_MODES = ("arm", "floating")
@@ -65,7 +66,10 @@ class ClientState:
     color_by: str = "score"
     filters: FilterState = field(default_factory=FilterState)
     mask: npt.NDArray[np.bool_] = field(default_factory=lambda: np.zeros(0, dtype=bool))
-    order: str = "filtered"
+    ranked: npt.NDArray[np.intp] = field(default_factory=lambda: np.zeros(0, dtype=np.intp))  # grasps.order()
+    density: str = DEFAULT_DENSITY
+    show_frustum: bool = False
+    order: str = "score"
     selected: int | None = None
     # labeling
     labeler: str | None = None
@@ -80,6 +84,7 @@ class ClientState:
     # applied once the next plan of the scene arrives (resume, follow, --select)
     pending_key: str | None = None
     pending_filters: FilterState | None = None
+    pending_color_by: str | None = None
 
     @property
     def access(self) -> Access:
@@ -137,13 +142,29 @@ def labels_of(
     return labels, sources
 
 
-def walk_order(state: ClientState) -> npt.NDArray[np.intp]:
-    """The order next/previous walk: all by score, or the shown ones by score."""
+def rank_order(state: ClientState) -> npt.NDArray[np.intp]:
+    """(N,) the shown candidates' rank order by score (``GraspSet.order()``, kept in the state)."""
     if state.grasps is None:
         return np.zeros(0, dtype=np.intp)
-    if state.order == "score":
-        return state.grasps.order()
-    return filtered_order(state.grasps, state.mask)
+    if len(state.ranked) != len(state.grasps):
+        state.ranked = state.grasps.order()
+    return state.ranked
+
+
+def walk_order(state: ClientState) -> npt.NDArray[np.intp]:
+    """The order next/previous walk: the shown candidates (the filters' mask), best first by
+    the ranker's score, or by the planner's own quality."""
+    if state.grasps is None:
+        return np.zeros(0, dtype=np.intp)
+    if state.order == "quality":
+        from core.grasps import rank_order as order_by
+
+        order = order_by(state.grasps.quality, state.grasps.prefilter, state.grasps.keys)
+    else:
+        order = rank_order(state)
+    if len(state.mask) != len(state.grasps):
+        return order
+    return order[state.mask[order]]
 
 
 def step_target(state: ClientState, direction: int) -> int | None:
@@ -159,22 +180,44 @@ def step_target(state: ClientState, direction: int) -> int | None:
 
 
 def next_unlabeled_target(state: ClientState) -> int | None:
-    """The next unlabeled candidate after the selection in the walk order (else the first)."""
+    """The best unlabeled candidate among the shown ones (in the walk order), or None."""
     order = walk_order(state)
-    if len(order) == 0:
-        return None
     unlabeled = order[state.labels[order] == UNLABELED]
-    if unlabeled.size == 0:
-        return None
-    current = state.selected
-    if current is not None:
-        positions = np.flatnonzero(order == current)
-        if positions.size:
-            after = order[int(positions[0]) + 1 :]
-            later = after[state.labels[after] == UNLABELED]
-            if later.size:
-                return int(later[0])
-    return int(unlabeled[0])
+    return int(unlabeled[0]) if unlabeled.size else None
+
+
+def density_limit(density: str) -> int | None:
+    """The number of glyphs a density option draws (None: all)."""
+    return None if density == "all" else int(density.replace(",", ""))
+
+
+def drawn_mask(state: ClientState) -> npt.NDArray[np.bool_]:
+    """(N,) bool: the shown candidates whose glyphs are drawn: the best ``density`` of them by
+    score, and every labeled one."""
+    mask = state.mask
+    limit = density_limit(state.density)
+    if state.grasps is None or limit is None or int(mask.sum()) <= limit:
+        return mask.copy()
+    order = rank_order(state)
+    shown = order[mask[order]]
+    drawn = np.zeros_like(mask)
+    drawn[shown[:limit]] = True
+    drawn |= mask & (state.labels != UNLABELED)
+    return drawn
+
+
+def nothing_shown_reason(state: ClientState) -> str:
+    """Why a key press has no candidate to act on."""
+    if state.grasps is None:
+        return "The candidates are still being planned."
+    if len(state.grasps) == 0:
+        return "The planner found no candidates in this scene."
+    if int(state.mask.sum()) == 0:
+        return (
+            f"The filters hide all {len(state.grasps):,} candidates: widen Top N, Range or Show "
+            "(Filters panel) to label."
+        )
+    return "Select a candidate first: click a glyph, or press N for the best shown one."
 
 
 def index_of_key(state: ClientState, key: str | None) -> int | None:
@@ -183,6 +226,25 @@ def index_of_key(state: ClientState, key: str | None) -> int | None:
         return None
     hits = np.flatnonzero(state.grasps.keys == key)
     return int(hits[0]) if hits.size else None
+
+
+VIEW_KEY = "view"  # the resume record's filter_state holds the planner and colour settings under this key
+
+
+def resume_view(state: ClientState) -> dict[str, object]:
+    """The planner and view settings a resume restores with the key and the filters."""
+    return {
+        "sample_size": state.sample_size, "seed": state.seed, "ranker": state.ranker,
+        "color_by": state.color_by, "density": state.density,
+    }
+
+
+def drawn_line(state: ClientState, drawn: int) -> str:
+    """How many glyphs are drawn of the shown ones, e.g. "drawing 300 (the best and every labeled)"."""
+    shown = int(state.mask.sum())
+    if drawn >= shown:
+        return f"drawing all {shown:,}"
+    return f"drawing {drawn:,}: the best by score and every labeled (Glyphs drawn)"
 
 
 def counts_line(state: ClientState) -> str:

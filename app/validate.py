@@ -74,3 +74,57 @@ def index(value: object, n: int, widget: str) -> int:
     if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value < n:
         raise Rejected(f"{widget}: no candidate at index {str(value)[:20]}")
     return value
+
+
+def _shown(number: float) -> str:
+    return f"{int(number):,}" if float(number).is_integer() and abs(number) < 1e18 else f"{number:.6g}"
+
+
+def is_number(value: object) -> bool:
+    """Whether ``value`` reads as a number (typed text included), whatever its range."""
+    if isinstance(value, bool):
+        return False
+    if isinstance(value, int | float):
+        return True
+    if isinstance(value, str):
+        try:
+            float(value.strip().replace(",", "").replace("_", ""))
+        except ValueError:
+            return False
+        return True
+    return False
+
+
+def typed_number(
+    value: object, lo: float, hi: float, widget: str, kept: float | None = None, whole: bool = True
+) -> float:
+    """A number typed in a text box (or sent as a number), checked against [lo, hi].
+
+    Text such as ``"10,000"``, ``" 1e3 "`` or ``"0.05"`` is read as a number. Not a number →
+    ``Rejected`` saying nothing changed; out of range (or not whole when ``whole``) →
+    ``Rejected`` naming the allowed range and the value ``kept``.
+
+    Returns:
+        the number (an ``int`` when ``whole``).
+    """
+    allowed = f"{_shown(lo)}..{_shown(hi)}"
+    keeping = f"; kept {_shown(kept)}" if kept is not None else "; nothing changed"
+    if isinstance(value, bool) or not isinstance(value, int | float | str):
+        raise Rejected(f"{widget}: expected a number in {allowed}; nothing changed")
+    if isinstance(value, str):
+        text = value.strip().replace(",", "").replace("_", "")
+        if not text:
+            raise Rejected(f"{widget}: the box is empty; enter a number in {allowed}; nothing changed")
+        try:
+            number = float(text)
+        except ValueError:
+            raise Rejected(f"{widget}: {value.strip()[:30]!r} is not a number; nothing changed") from None
+    else:
+        number = float(value)
+    if not math.isfinite(number):
+        raise Rejected(f"{widget}: {str(value)[:30]!r} is not a finite number; nothing changed")
+    if whole and not number.is_integer():
+        raise Rejected(f"{widget}: {number:g} is not a whole number (allowed {allowed}){keeping}")
+    if not lo <= number <= hi:
+        raise Rejected(f"{widget}: {_shown(number)} is outside the allowed range {allowed}{keeping}")
+    return int(number) if whole else number

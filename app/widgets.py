@@ -62,3 +62,13 @@ def on_press(handle: Any, dispatch: Dispatch, make: Callable[[], Intent]) -> Non
         handle.on_trigger(callback)
     else:
         handle.on_click(callback)
+
+
+def on_submit(form: Any, dispatch: Dispatch, make: Callable[[], Intent]) -> None:
+    """A form's submit (Enter in one of its text boxes) becomes ``make()``, queued in arrival order."""
+
+    @form.on_submit
+    async def _(event: Any) -> None:
+        if event.client is None:
+            return
+        _queue(dispatch, lambda _value: make(), event, None)

@@ -198,7 +198,7 @@ def plan(
 
         in_sample = explain in set(grasps.keys.tolist())
         single = grasps.subset([grasps.index_of(explain)]) if in_sample else features_for_keys(loaded, [explain], config)
-        print(_explain_text(single, details, loaded.table_z))
+        print(_explain_text(single, details, loaded.table_z, model_path))
         return 0
     if format == "table":
         print(_table(grasps, top))
@@ -237,12 +237,23 @@ def _plan_registered(
     return 0
 
 
-def _explain_text(single, details: dict[str, Any], table_z: float) -> str:
-    """The browser inspector's content for one candidate (a one-row GraspSet), as text."""
+def _explain_text(single, details: dict[str, Any], table_z: float, model_path: Path | None = None) -> str:
+    """The browser inspector's content for one candidate (a one-row GraspSet), as text, with the
+    score's contributions under the ranker used (the heuristic without a model)."""
+    from app.contributions import breakdown_of
     from app.inspector_text import UNLABELED, explanation_text, summary_rows
     from app.records import Explanation
 
-    return explanation_text(summary_rows(single, 0, UNLABELED, None, table_z), Explanation.from_core(details, table_z))
+    model = None
+    if model_path is not None:
+        from core.ranking import load_model
+
+        model = load_model(model_path)
+    name = model_path.name if model_path is not None else HEURISTIC_MODEL
+    breakdown = breakdown_of(name, model, single.features[0], single.feature_names)
+    return explanation_text(
+        summary_rows(single, 0, UNLABELED, None, table_z), Explanation.from_core(details, table_z), breakdown
+    )
 
 
 def _band(band: Any, unit: str) -> str:

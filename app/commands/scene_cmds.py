@@ -50,7 +50,7 @@ def info(scene: str, /, json_output: bool = False, scenes_dir: Path | None = Non
     lines = [
         f"scene        {summary['name']}",
         f"image        {width} x {height}",
-        f"valid depth  {100 * summary['valid_depth_fraction']:.1f} %",  # type: ignore[operator]
+        f"valid depth  {100 * summary['valid_depth_fraction']:.1f} % (raw, before filtering)",  # type: ignore[operator]
         f"depth range  {lo_hi[0]:.3f} – {lo_hi[1]:.3f} m" if lo_hi else "depth range  (no valid depth)",  # type: ignore[index]
         f"table z      {summary['table_z']:.4f} m",
         f"points       {summary['points_after_filtering']} after filtering",

@@ -1,6 +1,6 @@
 """The candidates in 3D: one batched glyph node for all (colours and visibility updated in
-place), and the selected candidate drawn full size. A click on a glyph becomes a
-``SelectIndex`` intent."""
+place), and the selected candidate drawn as the executing hand. A click on a glyph becomes
+a ``SelectIndex`` intent."""
 
 from __future__ import annotations
 
@@ -9,9 +9,9 @@ import numpy.typing as npt
 import viser
 
 from app import intents
-from app.candidates_view import add_candidates, clear_selected, draw_selected, instance_scales
+from app.candidates_view import SelectedView, add_candidates, instance_scales
 from app.widgets import Dispatch
-from core.grasps import GraspSet, GripperSpec
+from core.grasps import GraspSet
 
 
 class CandidatesLayer:
@@ -21,15 +21,17 @@ class CandidatesLayer:
         self.client = client
         self.dispatch = dispatch
         self.glyphs: viser.BatchedMeshHandle | None = None
-        self.selected_nodes: list[viser.SceneNodeHandle] = []
+        self.selected = SelectedView(client.scene)
+        self._scales: npt.NDArray[np.float32] | None = None
 
-    def show(self, grasps: GraspSet, colors: npt.NDArray[np.uint8], mask: npt.NDArray[np.bool_]) -> None:
-        """Replace the glyph node by one for ``grasps`` (one message), and drop the selection."""
+    def show(self, grasps: GraspSet, colors: npt.NDArray[np.uint8], drawn: npt.NDArray[np.bool_]) -> None:
+        """Replace the glyph node by one for ``grasps`` (one message), and hide the selection."""
         with self.client.atomic():
             if self.glyphs is not None:
                 self.glyphs.remove()
-            self.glyphs = add_candidates(self.client.scene, grasps, colors, mask)
-            clear_selected(self.selected_nodes)
+            self.glyphs = add_candidates(self.client.scene, grasps, colors, drawn)
+            self._scales = None
+            self.selected.hide()
         self._bind_click(self.glyphs)
 
     def _bind_click(self, glyphs: viser.BatchedMeshHandle) -> None:
@@ -45,22 +47,33 @@ class CandidatesLayer:
         if self.glyphs is not None:
             self.glyphs.batched_colors = np.ascontiguousarray(colors, dtype=np.uint8)
 
-    def set_mask(self, grasps: GraspSet, mask: npt.NDArray[np.bool_]) -> None:
-        """New visibility only: hidden instances get scale 0."""
-        if self.glyphs is not None:
-            self.glyphs.batched_scales = instance_scales(grasps, mask)
+    def set_drawn(self, grasps: GraspSet, drawn: npt.NDArray[np.bool_]) -> None:
+        """New visibility only: glyphs not drawn get scale 0 (nothing is sent when it is unchanged)."""
+        if self.glyphs is None:
+            return
+        scales = instance_scales(grasps, drawn)
+        if self._scales is not None and np.array_equal(scales, self._scales):
+            return
+        self._scales = scales
+        self.glyphs.batched_scales = scales
 
     def show_selected(
-        self, grasps: GraspSet, index: int, gripper: GripperSpec,
-        spheres: list[tuple[npt.NDArray[np.float64], float]] | None,
+        self, grasps: GraspSet, index: int, spheres: list[tuple[npt.NDArray[np.float64], float]] | None,
+        visible: bool = True,
     ) -> None:
+        """Draw candidate ``index`` as the hand opened to its width (moves the existing nodes)."""
         with self.client.atomic():
-            clear_selected(self.selected_nodes)
-            self.selected_nodes.extend(draw_selected(self.client.scene, grasps, index, gripper, spheres))
+            self.selected.show(
+                grasps.T_world_grasp[index], float(grasps.width[index]), grasps.contacts_world[index], spheres, visible
+            )
 
     def clear_selected(self) -> None:
-        clear_selected(self.selected_nodes)
+        self.selected.hide()
+
+    def set_selected_visible(self, visible: bool) -> None:
+        """Hide the selection during a replay, show it again after."""
+        self.selected.set_visible(visible)
 
     def close(self) -> None:
-        self.selected_nodes.clear()
+        self.selected.close()
         self.glyphs = None

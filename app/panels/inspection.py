@@ -11,33 +11,38 @@ from app.colormap import UNLABELED, legend_gradient
 from app.config import PlannerBounds
 from app.markup import md_text
 from app.state import (
+    DENSITY_OPTIONS,
     MAX_TOP_N,
     NO_RANGE,
     ORDER_MODES,
     RANGE_STEPS,
     ClientState,
     color_options,
+    drawn_line,
     range_options,
 )
 from app.view_model import LABEL_FILTERS, Legend, count_line
-from app.widgets import Dispatch, on_press, on_value, show, show_options
+from app.widgets import Dispatch, on_press, on_submit, on_value, show, show_options
 
 
 @dataclass
 class InspectionGui:
     """Handles of the planner, colour, filter and selection panels."""
 
-    gui_sample: viser.GuiNumberHandle
-    gui_seed: viser.GuiNumberHandle
+    gui_sample: viser.GuiTextHandle
+    gui_seed: viser.GuiTextHandle
     gui_ranker: viser.GuiDropdownHandle
     gui_replan: viser.GuiButtonHandle
     gui_progress: viser.GuiProgressBarHandle
     gui_color_by: viser.GuiDropdownHandle
     gui_legend_image: viser.GuiImageHandle
     gui_legend_text: viser.GuiMarkdownHandle
-    gui_top_n: viser.GuiSliderHandle
+    gui_top_n: viser.GuiTextHandle
     gui_range_feature: viser.GuiDropdownHandle
     gui_range: viser.GuiMultiSliderHandle
+    gui_range_lo: viser.GuiTextHandle
+    gui_range_hi: viser.GuiTextHandle
+    gui_density: viser.GuiDropdownHandle
     gui_labels: viser.GuiDropdownHandle
     gui_hide_prefiltered: viser.GuiCheckboxHandle
     gui_count: viser.GuiMarkdownHandle
@@ -46,6 +51,12 @@ class InspectionGui:
     gui_next: viser.GuiButtonHandle
     gui_key: viser.GuiTextHandle
     gui_jump: viser.GuiButtonHandle
+    gui_frame_selection: viser.GuiButtonHandle
+
+
+def number_text(value: float) -> str:
+    """A number as a box shows it: whole numbers without a point, others to 4 significant digits."""
+    return f"{int(value)}" if float(value).is_integer() else f"{value:.4g}"
 
 
 class InspectionPanel:
@@ -57,11 +68,14 @@ class InspectionPanel:
     ) -> None:
         gui = client.gui
         with gui.add_folder("Planner"):
-            gui_sample = gui.add_number(
-                "Sample size", initial_value=state.sample_size, min=bounds.min_sample_size,
-                max=bounds.max_sample_size, step=100,
-            )
-            gui_seed = gui.add_number("Seed", initial_value=state.seed, min=0, max=bounds.max_seed, step=1)
+            with gui.add_form(None) as planner_form:
+                gui_sample = gui.add_text(
+                    "Sample size", initial_value=str(state.sample_size),
+                    hint=f"Pairs sampled, {bounds.min_sample_size:,}..{bounds.max_sample_size:,}; Enter or Re-plan applies it",
+                )
+                gui_seed = gui.add_text(
+                    "Seed", initial_value=str(state.seed), hint=f"0..{bounds.max_seed:,}; Enter or Re-plan applies it"
+                )
             gui_ranker = gui.add_dropdown("Ranker", rankers, initial_value=state.ranker)
             gui_replan = gui.add_button("Re-plan", hint="Run the planner again with this sample size and seed")
             gui_progress = gui.add_progress_bar(0.0, visible=False)
@@ -70,13 +84,23 @@ class InspectionPanel:
             gui_legend_image = gui.add_image(legend_gradient(), label=None)
             gui_legend_text = gui.add_markdown("")
         with gui.add_folder("Filters"):
-            gui_top_n = gui.add_slider("Top N (0 = all)", min=0, max=MAX_TOP_N, step=1, initial_value=0)
+            with gui.add_form(None) as top_form:
+                gui_top_n = gui.add_text(
+                    "Top N (0 = all)", initial_value="0", hint=f"Keep the N best by score, 0..{MAX_TOP_N}"
+                )
             gui_range_feature = gui.add_dropdown("Range on", (NO_RANGE,), initial_value=NO_RANGE)
             gui_range = gui.add_multi_slider(
                 "Range", min=0.0, max=1.0, step=1.0 / RANGE_STEPS, initial_value=(0.0, 1.0), disabled=True
             )
+            with gui.add_form(None) as range_form:
+                gui_range_lo = gui.add_text("Range min", initial_value="", disabled=True, hint="Type a value, then Enter")
+                gui_range_hi = gui.add_text("Range max", initial_value="", disabled=True, hint="Type a value, then Enter")
             gui_labels = gui.add_dropdown("Show", LABEL_FILTERS, initial_value="all")
             gui_hide_prefiltered = gui.add_checkbox("Hide prefiltered", initial_value=False)
+            gui_density = gui.add_dropdown(
+                "Glyphs drawn", DENSITY_OPTIONS, initial_value=state.density,
+                hint="How many of the shown candidates are drawn: the best by score, and every labeled one",
+            )
             gui_count = gui.add_markdown("")
         with gui.add_folder("Selection"):
             gui_order = gui.add_dropdown("Order", ORDER_MODES, initial_value=state.order)
@@ -84,31 +108,40 @@ class InspectionPanel:
             gui_next = gui.add_button("Next")
             gui_key = gui.add_text("Key", initial_value="")
             gui_jump = gui.add_button("Jump to key")
+            gui_frame_selection = gui.add_button("Frame selection", hint="Move the camera to the selected candidate")
         self.gui = InspectionGui(
             gui_sample, gui_seed, gui_ranker, gui_replan, gui_progress, gui_color_by, gui_legend_image,
-            gui_legend_text, gui_top_n, gui_range_feature, gui_range, gui_labels, gui_hide_prefiltered,
-            gui_count, gui_order, gui_prev, gui_next, gui_key, gui_jump,
+            gui_legend_text, gui_top_n, gui_range_feature, gui_range, gui_range_lo, gui_range_hi, gui_density,
+            gui_labels, gui_hide_prefiltered, gui_count, gui_order, gui_prev, gui_next, gui_key, gui_jump,
+            gui_frame_selection,
         )
-        on_value(gui_sample, dispatch, lambda v: intents.SetSampleSize(v))
-        on_value(gui_seed, dispatch, lambda v: intents.SetSeed(v))
+
+        def replan() -> intents.Intent:
+            return intents.Replan(gui_sample.value, gui_seed.value)
+
+        on_submit(planner_form, dispatch, replan)
+        on_press(gui_replan, dispatch, replan)
         on_value(gui_ranker, dispatch, lambda v: intents.SetRanker(v))
-        on_press(gui_replan, dispatch, lambda: intents.Replan())
         on_value(gui_color_by, dispatch, lambda v: intents.SetColorBy(v))
         on_value(gui_top_n, dispatch, lambda v: intents.SetTopN(v))
+        on_submit(top_form, dispatch, lambda: intents.SetTopN(gui_top_n.value, submitted=True))
         on_value(gui_range_feature, dispatch, lambda v: intents.SetRangeFeature(v))
         on_value(gui_range, dispatch, lambda v: intents.SetRange(v))
+        on_submit(range_form, dispatch, lambda: intents.SetRangeTyped(gui_range_lo.value, gui_range_hi.value))
         on_value(gui_labels, dispatch, lambda v: intents.SetLabelFilter(v))
         on_value(gui_hide_prefiltered, dispatch, lambda v: intents.SetHidePrefiltered(v))
+        on_value(gui_density, dispatch, lambda v: intents.SetDensity(v))
         on_value(gui_order, dispatch, lambda v: intents.SetOrder(v))
         on_press(gui_prev, dispatch, lambda: intents.Step(-1))
         on_press(gui_next, dispatch, lambda: intents.Step(+1))
         on_press(gui_jump, dispatch, lambda: intents.JumpToKey(gui_key.value))
+        on_press(gui_frame_selection, dispatch, lambda: intents.FrameSelection())
 
     # ------------------------------------------------------------------ rendering
 
     def render_planner(self, state: ClientState, rankers: list[str]) -> None:
-        show(self.gui.gui_sample, state.sample_size)
-        show(self.gui.gui_seed, state.seed)
+        show(self.gui.gui_sample, str(state.sample_size))
+        show(self.gui.gui_seed, str(state.seed))
         show_options(self.gui.gui_ranker, rankers, state.ranker)
 
     def render_options(self, state: ClientState, range_bounds: tuple[float, float]) -> None:
@@ -117,9 +150,15 @@ class InspectionPanel:
         feature = state.filters.range_feature
         show_options(self.gui.gui_range_feature, range_options(state), feature or NO_RANGE)
         slider = self.gui.gui_range
+        boxes = (self.gui.gui_range_lo, self.gui.gui_range_hi)
         if feature is None:
             slider.disabled = True
+            for box in boxes:
+                box.disabled = True
+                show(box, "")
             return
+        for box in boxes:
+            box.disabled = False
         lo, hi = range_bounds
         if (slider.min, slider.max) != (lo, hi):
             slider.min, slider.max = lo, hi
@@ -128,7 +167,8 @@ class InspectionPanel:
 
     def render_filters(self, state: ClientState) -> None:
         filters = state.filters
-        show(self.gui.gui_top_n, min(filters.top_n, MAX_TOP_N))
+        show(self.gui.gui_top_n, str(min(filters.top_n, MAX_TOP_N)))
+        show(self.gui.gui_density, state.density)
         show(self.gui.gui_labels, filters.labels)
         show(self.gui.gui_hide_prefiltered, filters.hide_prefiltered)
         show(self.gui.gui_order, state.order)
@@ -137,13 +177,18 @@ class InspectionPanel:
             lo = max(slider.min, filters.range_lo)
             hi = min(slider.max, filters.range_hi)
             show(self.gui.gui_range, (float(lo), float(hi)))
+            show(self.gui.gui_range_lo, number_text(lo))
+            show(self.gui.gui_range_hi, number_text(hi))
 
-    def render_count(self, state: ClientState) -> None:
+    def render_count(self, state: ClientState, drawn: int | None = None) -> None:
         grasps = state.grasps
         total = 0 if grasps is None else len(grasps)
         shown = int(state.mask.sum())
         labeled = int((state.labels != UNLABELED).sum())
-        self.gui.gui_count.content = f"{count_line(shown, total)} · {labeled:,} labeled"
+        text = f"{count_line(shown, total)} · {labeled:,} labeled"
+        if drawn is not None:
+            text += f"  \n{drawn_line(state, drawn)}"
+        self.gui.gui_count.content = text
 
     def render_legend(self, legend: Legend) -> None:
         if legend.kind == "continuous":

@@ -178,22 +178,33 @@ class LabelingPanel:
 
     # ------------------------------------------------------------------ sign-in
 
-    def ask_labeler(self, name: str | None, mentions_token: bool) -> None:
-        """The sign-in modal: asked on connect; a remembered name fills it by itself."""
+    def ask_labeler(self, name: str | None, asks_token: bool) -> None:
+        """The sign-in modal: asked on connect; a remembered name fills it by itself.
+
+        When the server has a labeling token the modal asks for it too (leave it empty to
+        sign in read-only and enter it later in the Labeling panel).
+        """
         self.close_modal()
         gui = self.client.gui
         dispatch = self.dispatch
         with gui.add_modal("Who is labeling?") as modal:
             text = "Labels, undo history and where you left off are kept per labeler."
-            if mentions_token:
-                text += " To label, also enter the labeling token in the Labeling panel."
+            if asks_token:
+                text += (
+                    " This server needs a **labeling token** to label: enter the one you were given. "
+                    "Without it you can look, but not label."
+                )
             gui.add_markdown(text)
             gui_name = gui.add_text("Your name", initial_value=name or "")
+            gui_token = gui.add_text("Labeling token", initial_value="") if asks_token else None
             gui_start = gui.add_button("Start labeling")
             gui_view = gui.add_button("View only", color="gray")
             gui.add_html(restore_labeler_html())
         self._modal = modal
-        on_press(gui_start, dispatch, lambda: intents.SignIn(gui_name.value))
+        on_press(
+            gui_start, dispatch,
+            lambda: intents.SignIn(gui_name.value, gui_token.value if gui_token is not None else None),
+        )
 
         @gui_view.on_click
         async def _(event: viser.GuiEvent) -> None:

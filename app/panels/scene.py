@@ -11,9 +11,9 @@ import viser
 
 from app import intents
 from app.markup import md_text
-from app.scene_view import ViewStyle, depth_false_colour, draw_scene, view_camera
+from app.scene_view import ViewStyle, depth_false_colour, draw_scene, framing_view, view_camera
 from app.state import FILL_MODES, ClientState
-from app.widgets import Dispatch, on_value, show, show_options
+from app.widgets import Dispatch, on_press, on_value, show, show_options
 from core.scene import Scene
 
 GUI_IMAGE_WIDTH = 320  # px, images in the side panel are downsized to this width
@@ -38,6 +38,8 @@ class SceneGui:
     gui_fill: viser.GuiDropdownHandle
     gui_rgb: viser.GuiImageHandle
     gui_depth: viser.GuiImageHandle
+    gui_frame_objects: viser.GuiButtonHandle
+    gui_frustum: viser.GuiCheckboxHandle
 
 
 class ScenePanel:
@@ -52,12 +54,22 @@ class ScenePanel:
             gui_filtered = gui.add_checkbox("Filtered depth", initial_value=True)
             gui_median = gui.add_checkbox("Median 7×7", initial_value=True)
             gui_fill = gui.add_dropdown("Hole fill", FILL_MODES, initial_value="far")
+            gui_frame_objects = gui.add_button("Frame objects", hint="Move the camera back to the objects")
+            gui_frustum = gui.add_checkbox(
+                "Camera frustum", initial_value=False, hint="Show the sensor's frustum and its image"
+            )
             blank = np.zeros((24, 32, 3), dtype=np.uint8)
             with gui.add_folder("Images", expand_by_default=False):
                 gui_rgb = gui.add_image(blank, label="RGB")
                 gui_depth = gui.add_image(blank, label="Depth (false colour)")
-        self.gui = SceneGui(gui_scene, gui_status, gui_filtered, gui_median, gui_fill, gui_rgb, gui_depth)
+        self.gui = SceneGui(
+            gui_scene, gui_status, gui_filtered, gui_median, gui_fill, gui_rgb, gui_depth, gui_frame_objects, gui_frustum
+        )
+        self._frustum: viser.CameraFrustumHandle | None = None
+        self._style = ViewStyle()
         on_value(gui_scene, dispatch, lambda v: intents.OpenScene(v))
+        on_press(gui_frame_objects, dispatch, lambda: intents.FrameObjects())
+        on_value(gui_frustum, dispatch, lambda v: intents.SetShowFrustum(v))
         on_value(gui_filtered, dispatch, lambda v: intents.SetDepthFiltered(v))
         on_value(gui_median, dispatch, lambda v: intents.SetMedian(v))
         on_value(gui_fill, dispatch, lambda v: intents.SetFill(v))
@@ -72,21 +84,45 @@ class ScenePanel:
         show(self.gui.gui_filtered, view.filtered)
         show(self.gui.gui_median, view.median)
         show(self.gui.gui_fill, view.fill)
+        show(self.gui.gui_frustum, state.show_frustum)
+        if self._frustum is not None and self._frustum.visible != state.show_frustum:
+            self._frustum.visible = state.show_frustum
 
-    def show_scene(self, scene: Scene, depth: npt.NDArray[np.float32], style: ViewStyle, frame_camera: bool) -> None:
-        """Draw the scene with this depth; move the camera to it when ``frame_camera``."""
+    def frame_objects(self, scene: Scene) -> None:
+        """Move this client's camera to frame the scene's objects, from the sensor's side."""
+        position, target = view_camera(scene, self._style)
+        self._move_camera(position, target)
+
+    def frame_point(self, scene: Scene, target: np.ndarray, radius: float) -> None:
+        """Move this client's camera to frame a sphere (e.g. the selected grasp), from the sensor's side."""
+        position, look_at = framing_view(target, radius, scene.T_world_cam[:3, 3] - target, self._style)
+        self._move_camera(position, look_at)
+
+    def _move_camera(self, position: np.ndarray, target: np.ndarray) -> None:
+        camera = self.client.camera
+        with self.client.atomic():
+            camera.position = position
+            camera.look_at = target
+            camera.up_direction = (0.0, 0.0, 1.0)
+        self.client.flush()
+
+    def show_scene(
+        self, scene: Scene, depth: npt.NDArray[np.float32], style: ViewStyle, frame_camera: bool,
+        show_frustum: bool = False,
+    ) -> None:
+        """Draw the scene with this depth; frame the objects when ``frame_camera``."""
+        self._style = style
         if frame_camera:
             self.gui.gui_rgb.image = downsize(scene.rgb)
-            position, target = view_camera(scene)
-            self.client.camera.position = position
-            self.client.camera.look_at = target
+            self.frame_objects(scene)
         with self.client.atomic():
-            draw_scene(self.client.scene, scene, depth, style)
+            self._frustum = draw_scene(self.client.scene, scene, depth, style, show_frustum)
         self.gui.gui_depth.image = downsize(depth_false_colour(depth))
         valid = float(np.isfinite(depth).mean())
+        filtered = depth is not scene.depth
         n_objects = len(scene.objects)
         self.gui.gui_status.content = (
             f"**{md_text(scene.name)}** · {scene.shape[1]}×{scene.shape[0]} · valid depth {100 * valid:.1f} %"
-            f" · {n_objects} object{'s' if n_objects != 1 else ''}"
+            f"{' after filtering' if filtered else ' (raw)'} · {n_objects} object{'s' if n_objects != 1 else ''}"
         )
         self.client.flush()

@@ -33,11 +33,11 @@ class SimGui:
     gui_clear: viser.GuiButtonHandle
 
 
-def outcome_banner(success: bool, reason: str, rise: float | None, key: str | None, mode: str) -> str:
-    """The banner line of an outcome, e.g. "SUCCESS: success, rise 15.0 cm · arm mode · edge:…"."""
-    detail = f", rise {100 * rise:.1f} cm" if rise is not None else ""
-    verdict = '<span style="color:#2ca02c">SUCCESS</span>' if success else '<span style="color:#d62728">FAILED</span>'
-    return f"**{verdict}: {md_text(reason)}**{detail} · {md_text(mode)} mode · `{(key or '?').replace('`', '')}`"
+def outcome_banner(success: bool, sentence: str, key: str | None, mode: str) -> str:
+    """The banner of an outcome, e.g. "Success: Lifted obj_1 by 15 cm. · arm mode · `edge:…`"."""
+    verdict = '<span style="color:#2ca02c">Success</span>' if success else '<span style="color:#d62728">Failed</span>'
+    text = sentence.rstrip(".")
+    return f"**{verdict}: {md_text(text)}.** · {md_text(mode)} mode · `{(key or '?').replace('`', '')}`"
 
 
 class SimPanel:
@@ -62,12 +62,17 @@ class SimPanel:
         on_value(gui_store, dispatch, lambda v: intents.SetStoreSim(v))
         on_press(gui_run, dispatch, lambda: intents.RunSim())
         self.command = gui.add_command("Run in sim", hotkey="space")
-        on_press(self.command, dispatch, lambda: intents.RunSim())
+        on_press(self.command, dispatch, lambda: intents.RunSim(play=True))
         on_press(gui_play, dispatch, lambda: intents.PlayPause())
         on_value(gui_frame, dispatch, lambda v: intents.ScrubReplay(v))
         on_value(gui_speed, dispatch, lambda v: intents.SetSpeed(v))
         on_press(gui_clear, dispatch, lambda: intents.ClearReplay())
         self.player.on_frame.append(self._on_frame)
+
+    @property
+    def replaying(self) -> bool:
+        """Whether a replay is loaded (playing or not)."""
+        return self.player.trace is not None
 
     def _on_frame(self, frame: int) -> None:
         show(self.gui.gui_frame, frame)
@@ -92,20 +97,21 @@ class SimPanel:
     def banner(self, text: str) -> None:
         self.gui.gui_banner.content = text
 
-    def show_outcome(self, outcome: GraspOutcome, key: str | None, mode: str) -> None:
-        """Show an outcome's banner and load its replay (if it has a trace)."""
-        data = outcome.to_dict()
-        rise = data.get("rise")
-        self.banner(outcome_banner(
-            bool(data.get("success")), str(data.get("reason", "?")),
-            float(rise) if isinstance(rise, int | float) else None, key, mode,
-        ))
+    def show_outcome(self, outcome: GraspOutcome, key: str | None, mode: str, play: bool = False) -> bool:
+        """Show an outcome's banner and load its replay (if it has a trace), at its first frame.
+
+        The replay waits for Play unless ``play`` (started from Space): then it plays once and
+        holds its last frame. Returns whether a replay was loaded.
+        """
+        self.banner(outcome_banner(bool(outcome.success), outcome.sentence(), key, mode))
         if outcome.trace is None:
-            return
+            return False
         self.player.load(outcome.trace)
         self.gui.gui_frame.max = max(1, self.player.n_frames - 1)
         self._controls_enabled(True)
-        self.player.play()
+        if play:
+            self.player.play()
+        return True
 
     def play_pause(self) -> None:
         if self.player.playing:

@@ -38,6 +38,7 @@ class RawViserClient:
         self.commands: dict[str, str] = {}  # command label -> uuid
         self.forms: dict[str, str] = {}  # form label -> uuid
         self.notifications: list[tuple[str, str]] = []  # (title, body), in arrival order
+        self.contents: dict[str, str] = {}  # uuid -> the content of a markdown or HTML element
 
     async def __aenter__(self) -> RawViserClient:
         self.ws = await websockets.connect(
@@ -74,6 +75,11 @@ class RawViserClient:
     def _read(self, message: dict[str, Any]) -> None:
         props = message.get("props")
         kind = message.get("type", "")
+        for field in ("_markdown", "content"):  # markdown keeps its text in a private prop
+            if isinstance(props, dict) and isinstance(props.get(field), str):
+                self.contents[message["uuid"]] = props[field]
+            if kind == "GuiUpdateMessage" and isinstance(message.get("updates", {}).get(field), str):
+                self.contents[message["uuid"]] = message["updates"][field]
         if isinstance(props, dict) and isinstance(props.get("label"), str) and "value" in message:
             self.components.setdefault(props["label"], message["uuid"])
             self.labels[message["uuid"]] = props["label"]

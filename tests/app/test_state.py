@@ -8,9 +8,12 @@ from app.state import (
     ClientState,
     compute_mask,
     counts_line,
+    drawn_mask,
     index_of_key,
     labels_of,
     next_unlabeled_target,
+    nothing_shown_reason,
+    resume_view,
     selected_key,
     step_target,
 )
@@ -18,7 +21,7 @@ from app.view_model import FilterState
 from tests.app.test_view_model import make_grasps
 
 
-def state_of(labels: list[int], order: str = "filtered", mask: list[bool] | None = None) -> ClientState:
+def state_of(labels: list[int], order: str = "score", mask: list[bool] | None = None) -> ClientState:
     grasps = make_grasps()
     state = ClientState(grasps=grasps, order=order, labels=np.array(labels, dtype=np.int64))
     state.mask = np.array(mask, dtype=bool) if mask is not None else compute_mask(state)
@@ -41,22 +44,68 @@ def test_step_walks_the_shown_order_and_wraps() -> None:
         hidden.selected = step_target(hidden, +1)
         walked.append(hidden.selected)
     assert walked == [i for i in order if hidden.mask[i]]
-    hidden.order = "score"
+    hidden.order = "score"  # both orders walk the shown candidates only (issue 13 §8)
     hidden.selected = None
-    assert step_target(hidden, +1) == order[0]
+    assert step_target(hidden, +1) == next(i for i in order if hidden.mask[i])
 
 
-def test_next_unlabeled_continues_after_the_selection() -> None:
+def test_quality_order_walks_the_shown_by_quality() -> None:
+    state = state_of([-1] * 6, order="quality", mask=[True, True, False, True, True, True])
+    grasps = state.grasps
+    assert grasps is not None
+    # Oracle by hand: unmarked (prefilter 0) first, each part by descending quality.
+    shown = [i for i in range(6) if state.mask[i]]
+    expected = sorted(shown, key=lambda i: (grasps.prefilter[i] != 0, -grasps.quality[i]))
+    walked = []
+    for _ in range(len(shown)):
+        state.selected = step_target(state, +1)
+        walked.append(state.selected)
+    assert walked == expected
+
+
+def test_next_unlabeled_is_the_best_shown_unlabeled() -> None:
     state = state_of([-1] * 6)
     order = state.grasps.order().tolist()  # type: ignore[union-attr]
-    state.labels[order[1]] = 2
-    state.selected = order[0]
-    assert next_unlabeled_target(state) == order[2]  # skips the labeled one
-    state.selected = order[-1]
-    assert next_unlabeled_target(state) == order[0]  # wraps to the first unlabeled
+    state.labels[order[0]] = 2
+    state.selected = order[3]
+    assert next_unlabeled_target(state) == order[1]  # the best unlabeled, not the one after the selection
+    state.mask[order[1]] = False  # hidden candidates are skipped
+    assert next_unlabeled_target(state) == order[2]
     state.labels[:] = 0
     assert next_unlabeled_target(state) is None
     assert step_target(ClientState(), +1) is None and next_unlabeled_target(ClientState()) is None
+
+
+def test_drawn_mask_keeps_the_best_and_every_labeled(monkeypatch) -> None:
+    import app.state as app_state
+
+    state = state_of([-1] * 6)
+    order = state.grasps.order().tolist()  # type: ignore[union-attr]
+    state.density = "all"
+    assert drawn_mask(state).all()
+    # The offered densities are hundreds; a limit of 2 shows the rule on six candidates.
+    monkeypatch.setattr(app_state, "density_limit", lambda density: None if density == "all" else int(density))
+    state.density = "2"
+    state.labels[order[4]] = 1
+    assert sorted(np.flatnonzero(drawn_mask(state)).tolist()) == sorted([order[0], order[1], order[4]])
+    state.mask[order[0]] = False  # never a candidate the filters hide
+    drawn = drawn_mask(state)
+    assert not drawn[order[0]] and drawn[order[1]] and drawn[order[2]] and drawn[order[4]]
+
+
+def test_nothing_shown_says_why() -> None:
+    assert "planned" in nothing_shown_reason(ClientState())
+    state = state_of([-1] * 6, mask=[False] * 6)
+    assert "filters hide all 6" in nothing_shown_reason(state)
+    state = state_of([-1] * 6)
+    assert "Select a candidate first" in nothing_shown_reason(state)
+
+
+def test_resume_view_carries_the_planner_and_colour_settings() -> None:
+    state = ClientState(sample_size=1_000, seed=7, ranker="m.json", color_by="label", density="all")
+    assert resume_view(state) == {
+        "sample_size": 1_000, "seed": 7, "ranker": "m.json", "color_by": "label", "density": "all",
+    }
 
 
 def test_labels_keys_and_counts() -> None:
