@@ -440,6 +440,11 @@ class LabelStore:
             ).fetchall()
         return [SceneRecord(name, content_hash, count, source) for name, content_hash, count, source in rows]
 
+    def has_scene(self, name: str) -> bool:
+        """Whether a scene of that name is registered (one index lookup; nothing counted)."""
+        with self._read() as conn:
+            return conn.execute("SELECT 1 FROM scenes WHERE name = ?", (name,)).fetchone() is not None
+
     def scene(self, name: str) -> SceneRecord | None:
         """The registered scene of that name, or None."""
         with self._read() as conn:
@@ -741,16 +746,35 @@ class LabelStore:
         return [LabelEvent(*row) for row in rows]
 
     def events(self, scenes: Iterable[str] | None = None) -> list[LabelEvent]:
-        """The whole log (of the given scenes), oldest first."""
-        with self._read() as conn:
-            rows = conn.execute(f"SELECT {_EVENT_COLUMNS} FROM events ORDER BY id").fetchall()
-        wanted = None if scenes is None else set(scenes)
-        return [LabelEvent(*row) for row in rows if wanted is None or row[4] in wanted]
+        """The whole log (of the given scenes), oldest first.
 
-    def count_events(self) -> int:
-        """Number of events in the log."""
+        With ``scenes`` the filter is in SQL (the ``(scene, ...)`` indexes): only those
+        scenes' events are read, however long the other scenes' logs are.
+        """
         with self._read() as conn:
-            return int(conn.execute("SELECT COUNT(*) FROM events").fetchone()[0])
+            if scenes is None:
+                rows = conn.execute(f"SELECT {_EVENT_COLUMNS} FROM events ORDER BY id").fetchall()
+            else:
+                names = sorted({str(name) for name in scenes})
+                rows = [
+                    row
+                    for start in range(0, len(names), _SQL_CHUNK)
+                    for row in conn.execute(
+                        f"SELECT {_EVENT_COLUMNS} FROM events WHERE scene IN "
+                        f"({','.join('?' * len(names[start : start + _SQL_CHUNK]))}) ORDER BY id",
+                        names[start : start + _SQL_CHUNK],
+                    )
+                ]
+                if len(names) > _SQL_CHUNK:
+                    rows.sort(key=lambda row: row[0])
+        return [LabelEvent(*row) for row in rows]
+
+    def count_events(self, scene: str | None = None) -> int:
+        """Number of events in the log (of one scene: counted on its index)."""
+        with self._read() as conn:
+            if scene is None:
+                return int(conn.execute("SELECT COUNT(*) FROM events").fetchone()[0])
+            return int(conn.execute("SELECT COUNT(*) FROM events WHERE scene = ?", (scene,)).fetchone()[0])
 
     def _event(self, conn: sqlite3.Connection, event_id: int) -> LabelEvent:
         row = conn.execute(f"SELECT {_EVENT_COLUMNS} FROM events WHERE id = ?", (event_id,)).fetchone()

@@ -1,0 +1,119 @@
+"""Fast hotkeys keep their order (issue 13 §2): a burst of label, undo and redo keys 5 ms apart,
+sent down a raw websocket to a real in-process server, gives exactly the store events, on the
+same candidates, that the same keys give when each waits for the previous one's answer (a slow
+typist), and no notification the slow typist did not get."""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import random
+import time
+from pathlib import Path
+
+from app.config import PlannerDefaults, ServeConfig
+from app.scene_view import ViewStyle
+from app.server import GraspLabApp
+from labeling.store import LabelStore
+from tests.app.browser import free_port
+from tests.app.raw_client import RawViserClient, run_async
+
+SCENE = "single_000"
+SAMPLE = 200
+N_KEYS = 50
+FAST_GAP_S = 0.005  # 5 ms between keys (issue 13 §2)
+SLOW_SETTLE_S = 0.15  # a slow typist waits this long after the server has applied a key
+COMMANDS = {  # hotkey command label -> weight in the random sequence
+    "Label 0 (bad)": 2, "Label 1 (mediocre)": 2, "Label 2 (perfect)": 2, "Undo": 2, "Redo": 1,
+}
+
+
+def key_sequence(seed: int) -> list[str]:
+    """``N_KEYS`` hotkeys: labels, undo and redo mixed (seeded)."""
+    rng = random.Random(seed)
+    names, weights = zip(*COMMANDS.items())
+    return rng.choices(names, weights=weights, k=N_KEYS)
+
+
+def idle(session) -> bool:
+    """The session has applied every queued intent and is not applying one now."""
+    if session._pending or not session._queue.empty():
+        return False
+    if not session._lock.acquire(blocking=False):
+        return False
+    session._lock.release()
+    return True
+
+
+async def wait_until(client: RawViserClient, predicate, timeout: float = 90.0) -> None:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if predicate():
+            return
+        await client.collect(0.05)
+    raise AssertionError("condition not reached in time")
+
+
+def run_keys(tmp: Path, keys: list[str], gap_s: float | None) -> tuple[list[tuple], list[str], dict[str, int]]:
+    """Type ``keys`` into a fresh server: ``gap_s`` apart, or (None) each after the last is applied.
+
+    Returns the store's events (action, key, value, labeler), the notification titles in
+    order, and the final labels.
+    """
+    db = tmp / "labels.sqlite"
+    config = ServeConfig(
+        scene=SCENE, port=free_port(), db=db, style=ViewStyle(max_points=3000),
+        planner=PlannerDefaults(sample_size=SAMPLE),
+    )
+    app = GraspLabApp(config)
+    titles: list[str] = []
+    try:
+        url = f"http://127.0.0.1:{app.port}"
+
+        async def run() -> None:
+            async with contextlib.AsyncExitStack() as stack:
+                client = await stack.enter_async_context(RawViserClient(url))
+                await wait_until(client, lambda: len(app.sessions) == 1)
+                session = next(iter(app.sessions.values()))
+                await wait_until(client, lambda: session.state.grasps is not None and "Your name" in client.components)
+                await client.update("Your name", "typist")
+                await client.update("Start labeling", True)
+                await wait_until(client, lambda: session.state.labeler == "typist")
+                await client.trigger("Next candidate")
+                await wait_until(client, lambda: session.state.selected is not None and idle(session))
+                await client.collect(0.5)
+                start = len(client.notifications)
+                for key in keys:
+                    await client.trigger(key)
+                    if gap_s is not None:
+                        await asyncio.sleep(gap_s)
+                    else:
+                        await wait_until(client, lambda: idle(session))
+                        await client.collect(SLOW_SETTLE_S)
+                await wait_until(client, lambda: idle(session))
+                await client.collect(1.0)
+                titles.extend(title for title, _ in client.notifications[start:])
+
+        run_async(run)
+    finally:
+        app.close()
+    with LabelStore(db, create=False) as store:
+        events = [(e.action, e.key, e.value, e.labeler) for e in store.events()]
+        labels = store.current_labels(SCENE)
+    return events, titles, labels
+
+
+def test_fast_keys_give_the_slow_typists_events(tmp_path: Path) -> None:
+    keys = key_sequence(seed=13)
+    assert {"Undo", "Redo"} <= set(keys) and any(k.startswith("Label") for k in keys)
+    (tmp_path / "slow").mkdir()
+    (tmp_path / "fast").mkdir()
+    slow_events, slow_titles, slow_labels = run_keys(tmp_path / "slow", keys, None)
+    fast_events, fast_titles, fast_labels = run_keys(tmp_path / "fast", keys, FAST_GAP_S)
+    n_labels = sum(k.startswith("Label") for k in keys)
+    assert sum(e[0] == "label" for e in slow_events) == n_labels  # the oracle run labeled on every label key
+    assert len({e[1] for e in slow_events if e[0] == "label"}) > 10  # and moved on after each
+    assert fast_events == slow_events
+    assert fast_labels == slow_labels
+    assert fast_titles == slow_titles  # "Nothing to undo" where the slow typist got it, nothing else
+    assert all(title in ("Undo", "Redo") for title in fast_titles), fast_titles
