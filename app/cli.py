@@ -31,7 +31,7 @@ COMMANDS: CommandTable = {
     "simlabel": "sim:simlabel",
     "eval": "sim:eval_",
     "train": "train:train",
-    "cnn": {"generate": "cnn:generate", "stats": "cnn:stats", "train": "cnn:train", "evaluate": "cnn:evaluate", "export": "cnn:export"},
+    "cnn": {"generate": "cnn:generate", "stats": "cnn:stats", "train": "cnn:train", "evaluate": "cnn:evaluate", "export": "cnn:export", "sim": "cnn:sim"},
 }
 
 EXIT_USAGE = 2  # user mistakes: bad scene, bad argument

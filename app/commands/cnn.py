@@ -9,7 +9,9 @@
 - ``cnn evaluate DATA``: the rectangle metric on the held-out splits beside the
   baselines (``core.cnn.evaluation``);
 - ``cnn export SCENE... OUT``: scene folders to Cornell files, with the CNN's
-  rectangles (or none) as the positives.
+  rectangles (or none) as the positives;
+- ``cnn sim``: every planner's top-1 on the same generated scenes, run on the
+  two-finger and the three-finger hand (``sim.cnn_eval``).
 
 Stdout carries only the JSON result; progress goes to stderr. torch is imported only
 inside the commands that need it.
@@ -195,6 +197,38 @@ def export(
         image = CornellImage(f"pcd{number:04d}", scene.rgb, scene.depth, positives, Rectangles.empty())
         written.append({"scene": scene.name, "image": str(write_image(out, image)), "positives": len(positives)})
     print(json.dumps({"out": str(out), "images": written}, indent=1))
+    return 0
+
+
+def sim(
+    kind: Literal["single", "packed", "pile"] = "single",
+    rounds: int = 20,
+    seed: int = 1,
+    planner: tuple[str, ...] = ("cnn", "edge_pairs", "centre_point"),
+    hand: tuple[Literal["two_finger", "three_finger"], ...] = ("two_finger", "three_finger"),
+    out: Path | None = None,
+) -> int:
+    """Each planner's top-1 grasp on the same generated scenes, run floating on each hand (seed 002's test).
+
+    Args:
+        kind: scene kind: single (one object) or packed / pile (clutter).
+        rounds: scenes.
+        seed: base seed of the scenes and the perturbations (the training data is seed 0).
+        planner: registered planners to compare (their own scores; edge pairs: the heuristic).
+        hand: two_finger (the Panda hand) and/or three_finger (the underactuated hand).
+        out: also write the report JSON (with one row per round, planner and hand) here.
+    """
+    from sim.cnn_eval import CnnSimConfig, compare_in_sim
+
+    try:
+        config = CnnSimConfig(kind=kind, rounds=rounds, seed=seed, planners=tuple(planner), hands=tuple(hand))
+    except ValueError as exc:
+        raise GraspLabError(f"cnn sim: {exc}") from None
+    result = compare_in_sim(config)
+    if out is not None:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text(json.dumps(result, indent=1) + "\n")
+    print(json.dumps({k: v for k, v in result.items() if k != "rows"}, indent=1))
     return 0
 
 
