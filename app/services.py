@@ -21,6 +21,14 @@ import numpy.typing as npt
 from app.cache import LRU
 from app.config import ServeConfig
 from app.contributions import ScoreBreakdown, breakdown_of
+from app.planner_choice import (
+    EDGE_PAIRS,
+    metric_units,
+    picking_order_markdown,
+    plan_registered,
+    planner_explanation,
+    uses_edge_pairs,
+)
 from app.records import Explanation, TrainReport, TrainRow
 from core.grasps import GraspSet
 from core.scene import Scene
@@ -155,8 +163,10 @@ class Services:
         self.planner_config = PlannerConfig()
         self.gripper = self.planner_config.gripper
         self.units = {info.name: info.unit for info in self.planner_config.registry()}
+        self.units.update(metric_units())  # the GPA planners' metric columns (issue 14)
+        self._reports: dict[tuple[str, str], tuple] = {}  # (scene, planner) -> its last plan's object reports
         self._plans = LRU(max_bytes=config.plan_cache_bytes, weigh=grasps_nbytes)
-        self._plan_locks: dict[tuple[str, int, int], threading.Lock] = {}
+        self._plan_locks: dict[tuple, threading.Lock] = {}
         self._contexts = LRU(SCENE_CACHE_SIZE)
         self._explained = LRU(INSPECT_CACHE_SIZE)
         self._figures = LRU(INSPECT_CACHE_SIZE)
@@ -209,6 +219,8 @@ class Services:
 
         if len(grasps) == 0:
             return grasps
+        if not uses_edge_pairs(grasps.planner):  # the heuristic and the models score the 42 features
+            return grasps
         if ranker == HEURISTIC:
             return grasps.with_scores(heuristic_score(grasps.features, grasps.feature_names))
         with self._lock:
@@ -224,7 +236,9 @@ class Services:
 
     # ------------------------------------------------------------------ planning
 
-    def plan(self, name: str, sample_size: int, seed: int, progress: Progress | None = None) -> GraspSet:
+    def plan(
+        self, name: str, sample_size: int, seed: int, progress: Progress | None = None, planner: str = EDGE_PAIRS
+    ) -> GraspSet:
         """The planner's run of a catalogue scene, joined with every labeled candidate of the
         scene the sample missed, so no label is ever hidden by a sample size or seed.
 
@@ -232,8 +246,8 @@ class Services:
         (``core.planners.edge_pairs``), so the labeled pairs are computed directly
         (``features_for_keys``) and appended after the sample.
         """
-        grasps = self.sampled_plan(name, sample_size, seed, progress)
-        return self._with_labeled(name, grasps)
+        grasps = self.sampled_plan(name, sample_size, seed, progress, planner)
+        return self._with_labeled(name, grasps) if uses_edge_pairs(planner) else grasps
 
     def _with_labeled(self, name: str, grasps: GraspSet) -> GraspSet:
         from core.planners.edge_pairs import features_for_keys
@@ -267,10 +281,18 @@ class Services:
         self._labeled_plans.put(cache_key, joined)
         return joined
 
-    def sampled_plan(self, name: str, sample_size: int, seed: int, progress: Progress | None = None) -> GraspSet:
-        """The planner's run of a catalogue scene (cached by bytes, one run per settings at a time)."""
+    def sampled_plan(
+        self, name: str, sample_size: int, seed: int, progress: Progress | None = None, planner: str = EDGE_PAIRS
+    ) -> GraspSet:
+        """The planner's run of a catalogue scene (cached by bytes, one run per settings at a time).
+
+        ``planner`` is one of ``app.planner_choice.PLANNER_OPTIONS``; the sample size applies to
+        the edge-pair planner only.
+        """
         from core.planners.edge_pairs import plan
 
+        if not uses_edge_pairs(planner):
+            return self._plan_registered(name, planner, seed, progress)
         bounds = self.bounds
         if not bounds.min_sample_size <= sample_size <= bounds.max_sample_size:
             raise ValueError(
@@ -296,6 +318,32 @@ class Services:
             progress(1.0, "done")
         return grasps  # type: ignore[return-value]
 
+    def _plan_registered(self, name: str, planner: str, seed: int, progress: Progress | None) -> GraspSet:
+        scene = self.catalog.load(name)
+        key = (name, planner, int(seed))
+        with self._lock:
+            lock = self._plan_locks.setdefault(key, threading.Lock())
+        with lock:
+            cached = self._plans.get(key)
+            if cached is None:
+                grasps, reports = plan_registered(scene, planner, int(seed), progress)
+                self._plans.put(key, grasps)
+                with self._lock:
+                    self._reports[(name, planner)] = reports
+            else:
+                grasps = cached
+        with self._lock:
+            self._plan_locks.pop(key, None)
+        if progress is not None:
+            progress(1.0, "done")
+        return grasps  # type: ignore[return-value]
+
+    def picking_order(self, name: str | None, planner: str) -> str:
+        """The Planner panel's picking-order text of the scene's last plan by ``planner``."""
+        with self._lock:
+            reports = self._reports.get((name, planner), ()) if name is not None else ()
+        return picking_order_markdown(reports, planner)
+
     @property
     def plan_cache_bytes(self) -> int:
         """Bytes the cached planner runs hold."""
@@ -317,6 +365,10 @@ class Services:
         from core.planners.edge_pairs import explain
 
         scene = self.catalog.load(name)
+        if not uses_edge_pairs(grasps.planner):
+            with self._lock:
+                reports = self._reports.get((name, grasps.planner), ())
+            return planner_explanation(grasps, key, reports, scene.table_z)
         data = explain(scene, grasps, key, self.planner_config, context=self.feature_context(name))
         return Explanation.from_core(data, table_z=scene.table_z, rgb=scene.rgb)
 
@@ -403,7 +455,7 @@ class Services:
     def label_record(self, name: str, key: str) -> tuple[int, str] | None:
         """One candidate's current label of a catalogue scene: (value, winning source), or None."""
         store_name = self.store_name(name)
-        if not self.store.has_scene(store_name):
+        if self.store.scene(store_name) is None:
             return None
         record = self.store.current_label(store_name, key)
         return None if record is None else (record.value, record.source)
@@ -450,14 +502,18 @@ class Services:
         backend = self._sim_backend()
         return backend.result(backend.submit(fn, *args), timeout=timeout)
 
-    def simulate(self, name: str, T_world_grasp: npt.NDArray[np.float64], width: float, mode: str):
-        """Run one grasp of a catalogue scene in a worker process; return its GraspOutcome."""
-        from sim.execute import simulate_grasp
+    def simulate(self, name: str, T_world_grasp: npt.NDArray[np.float64], width: float, mode: str,
+                 kind: str = "two_finger"):
+        """Run one grasp of a catalogue scene in a worker process on its ``kind``'s hand; return its
+        GraspOutcome (suction and three fingers run floating only)."""
+        from sim.execute_kinds import simulate_candidate
 
         scene = self.catalog.load(name)
         path = self.catalog.path(name)
         scene_dir = path if path.is_dir() else None
-        return self.run_in_worker(simulate_grasp, scene, T_world_grasp, width, mode, SIM_SEED, scene_dir, "auto", True)
+        return self.run_in_worker(
+            simulate_candidate, scene, kind, T_world_grasp, width, mode, SIM_SEED, scene_dir, "auto", True
+        )
 
     def close(self) -> None:
         if self._backend is not None:

@@ -355,3 +355,13 @@ def execute_candidate(world: World, kind: str, T_world_grasp: npt.ArrayLike, wid
     if kind == "suction":
         return execute_suction(world, T_world_grasp, seed, config, friction_scale=friction_scale, record=record)
     return execute_three_finger(world, T_world_grasp, width, seed, config, friction_scale, record)
+
+
+def simulate_candidate(scene, kind: str, T_world_grasp: npt.ArrayLike, width: float, mode: str = "floating",
+                       seed: int = 0, scene_dir=None, source: str = "auto", record: bool = True) -> GraspOutcome:
+    """``sim.execute.simulate_grasp`` for any gripper kind: build the scene's world, run the grasp on
+    its kind's hand (``execute_candidate``), close the world (for a worker process)."""
+    from sim.world import build_world
+
+    with build_world(scene, scene_dir=scene_dir, source=source) as world:
+        return execute_candidate(world, kind, T_world_grasp, width, mode=mode, seed=seed, record=record)

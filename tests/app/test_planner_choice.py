@@ -1,0 +1,67 @@
+"""The browser's planner choice (issue 14) through the real Services: GPA planners on shipped scenes."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from app.config import ServeConfig
+from app.planner_choice import PLANNER_OPTIONS, drawable, picking_order_markdown
+from app.services import Services
+from core.grasps import GraspSet
+from core.planners.gpa import METRIC_NAMES, candidate_kinds
+
+
+@pytest.fixture(scope="module")
+def services(tmp_path_factory):
+    services = Services(ServeConfig(scene="packed_001", db=tmp_path_factory.mktemp("db") / "labels.sqlite"))
+    yield services
+    services.close()
+
+
+def test_gpa_plans_in_the_browser_with_its_metrics_order_and_inspector(services) -> None:
+    grasps = services.plan("packed_001", 1000, 0, planner="gpa")
+    assert grasps.planner == "gpa" and len(grasps) > 0
+    assert tuple(grasps.feature_names) == METRIC_NAMES
+    assert np.all(np.isfinite(grasps.contacts_world))  # drawable and storable
+    assert all(services.units[name] for name in METRIC_NAMES)  # colour-by legend units
+    ranked = services.rank(grasps, "heuristic")
+    np.testing.assert_array_equal(ranked.scores, grasps.scores)  # GPA keeps its own scores
+    order = services.picking_order("packed_001", "gpa")
+    lines = [line for line in order.splitlines() if line[:1].isdigit()]
+    assert lines and lines[0].startswith("1. object ")
+    assert "three_finger" in order or "suction" in order
+    best = str(grasps.keys[int(np.argmax(grasps.scores))])
+    explanation = services.explain("packed_001", grasps, best)
+    rows = {row.name: row for row in explanation.features}
+    assert rows["d_cog"].unit == "m" and rows["d_cog"].rating in ("green", "yellow", "red")
+    assert ":" in rows["mode"].meaning  # "<mode>: <why>"
+    services.ensure_registered("packed_001", grasps)  # the label store takes GPA candidates
+    assert services.plan("packed_001", 1000, 0, planner="gpa") is grasps  # cached
+
+
+@pytest.mark.parametrize("planner", [p for p in PLANNER_OPTIONS if p not in ("edge_pairs", "gpa")])
+def test_each_single_mode_planner_runs_on_a_shipped_scene(services, planner: str) -> None:
+    grasps = services.plan("packed_001", 1000, 0, planner=planner)
+    assert grasps.planner == planner
+    assert len(grasps) == 0 or set(candidate_kinds(grasps)) <= {"suction", "three_finger", "two_finger"}
+
+
+def test_unknown_planner_is_refused_and_edge_pairs_has_no_picking_order(services) -> None:
+    with pytest.raises(ValueError, match="Planner"):
+        services.plan("packed_001", 1000, 0, planner="nope")
+    assert "edge pairs" in picking_order_markdown((), "edge_pairs")
+
+
+def test_drawable_repeats_the_last_contact_in_empty_slots() -> None:
+    nan = np.nan
+    contacts = np.array([[[1, 2, 3], [nan, nan, nan], [nan, nan, nan]], [[0, 0, 0], [1, 1, 1], [nan, nan, nan]]])
+    grasps = GraspSet(
+        planner="gpa", kind="suction", keys=np.array(["sc:1:0,0,0", "bbox:1:0,0,0:0"]),
+        T_world_grasp=np.stack([np.eye(4)] * 2), width=np.array([0.02, 0.05]), contacts_world=contacts,
+        contacts_px=np.full((2, 3, 2), nan), features=np.zeros((2, 0), np.float32), feature_names=(),
+        quality=np.zeros(2), scores=np.zeros(2), prefilter=np.zeros(2, np.int8),
+    )
+    out = drawable(grasps).contacts_world
+    np.testing.assert_array_equal(out[0], [[1, 2, 3]] * 3)
+    np.testing.assert_array_equal(out[1], [[0, 0, 0], [1, 1, 1], [1, 1, 1]])
