@@ -181,10 +181,10 @@ def fit_hand(
     fingers = gather(index, T_base, finger_lo, finger_hi, FINGER_CELL)
     palm = gather(index, T_base, palm_lo, palm_hi, PALM_CELL)
     # A point in a finger region and the palm region is owned once (by the finger region).
+    # Only owned pairs are kept: every point of the regions once per candidate.
     palm_owned = palm.owned & ~inside_any(palm.xyz, palm.cand, finger_lo, finger_hi)
-    cand = np.concatenate([fingers.cand, palm.cand])
-    owned = np.concatenate([fingers.owned, palm_owned])
-    x, y, z_base = np.concatenate([fingers.xyz, palm.xyz], axis=1)
+    cand = np.concatenate([fingers.cand[fingers.owned], palm.cand[palm_owned]])
+    x, y, z_base = np.concatenate([fingers.xyz[:, fingers.owned], palm.xyz[:, palm_owned]], axis=1)
 
     palm_bottom = hand.tip_offset - hand.finger_depth
     finger_top = palm_bottom if palm_covers_fingers(hand, hand.max_width) else palm_bottom - config.pregrasp_distance
@@ -220,9 +220,9 @@ def fit_hand(
     tcp = np.stack([x, y, z_base - depth[cand]])
     half_c = half[cand]
     in_fingers, in_palm = inside_hand(tcp, half_c, hand, config.pregrasp_distance)
-    swept = np.bincount(cand[owned & (in_fingers | in_palm)], minlength=n).astype(np.int64)
+    swept = np.bincount(cand[in_fingers | in_palm], minlength=n).astype(np.int64)
     in_fingers, in_palm = inside_hand(tcp, half_c, hand, config.pregrasp_distance, config.enlarge)
-    enlarged = np.bincount(cand[owned & (in_fingers | in_palm)], minlength=n).astype(np.int64)
+    enlarged = np.bincount(cand[in_fingers | in_palm], minlength=n).astype(np.int64)
 
     cap = config.margin_cap
     margin = np.minimum(nearest[chosen, :, rows] - (half[:, None] + hand.finger_thickness), cap)

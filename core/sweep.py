@@ -14,12 +14,14 @@ back along grasp z) to the grasp pose, so each box sweeps into the same box with
 its z lower bound lowered by ``pregrasp_distance``. A point is inside the swept
 volume when it is inside any of the three swept boxes (boundaries included).
 
-Points are gathered per candidate with a KD-tree (scipy ``cKDTree``): each
-candidate's region of interest, a few boxes in its grasp frame, is cut into cells,
-every cell is bounded by an axis-aligned world cube (a Chebyshev ball), and one
-``sparse_distance_matrix`` call per cube size returns every (cell, point) pair at
-once. The exact tests then run on those pairs in the grasp frame with numpy, for
-all candidates together.
+Points are gathered per candidate with a KD-tree (scipy ``cKDTree``): only the
+cloud inside the world bounds of all boxes is searched; candidates are grouped by
+yaw, and the cloud is turned by each group's yaw and stretched per axis so that a
+box of the typical aspect is about a cube; each candidate's region (a box in its
+grasp frame, cut into cells when large) is then covered by a cube (a Chebyshev
+ball), and one ``sparse_distance_matrix`` call per yaw group and cube size returns
+every (cell, point) pair at once. The exact tests then run on those pairs in the
+grasp frame with numpy, for all candidates together.
 """
 
 from __future__ import annotations
@@ -41,17 +43,22 @@ FINGER_CLEARANCE = 0.002  # m
 TABLE_MARGIN = 0.005  # m, fingertips at least this above the table
 PAD_MARGIN = 0.002  # m, contacts at least this far inside the pad's ends
 DEPTH_LEVELS = 3  # depths tried per candidate, deepest first
-ENLARGE = 0.005  # m, the enlarged swept volume of the clearance count grows by this on every side
+# The enlarged swept volume of the clearance count grows by this on every side; below
+# TABLE_MARGIN, so the table under the fingertips is not a near miss.
+ENLARGE = 0.003  # m
 MARGIN_CAP = 0.010  # m, free margins are reported up to this
 CLOUD_STRIDE = 4  # pixel stride of the checked cloud: 4 px is 3.2 mm at 0.6 m
-# Gather cells (grasp frame): at most 32 mm a side around the fingers (a finger's path
-# is about 30 mm wide), 60 mm around the palm. Yaw bins of 15° leave cells within 7.5°
-# of axis-aligned in their bin's turned cloud.
-FINGER_CELL = 0.032  # m
-PALM_CELL = 0.060  # m
+# Gather cells (grasp frame), largest side. The trees' axis scales make a box of the
+# typical aspect a cube, so one cell per finger or palm region is the cheapest (measured
+# on pile_000: 0.35 s CPU against 0.62 s with 32 / 60 mm cells, whose cubes overlap their
+# neighbours). Yaw bins of 15° leave boxes within 7.5° of axis-aligned in their bin's
+# turned cloud.
+FINGER_CELL = 0.080  # m, above a finger region's sides (about 27 x 50 x 65 mm)
+PALM_CELL = 0.250  # m, above the palm region's (about 70 x 215 x 215 mm)
 YAW_BINS = 6
 RADIUS_BIN = 1.04  # cube sizes within this ratio share one tree query
 TOLERANCE = 1e-9  # m
+SCALE_STEP = 0.1  # axis scales of the trees are rounded to this (few distinct trees)
 
 
 @dataclass(frozen=True)
@@ -178,16 +185,31 @@ class CloudIndex:
         """(M,) one coordinate of every point, contiguous."""
         return self._columns[axis]
 
+    def within(
+        self, lo: npt.NDArray[np.float64], hi: npt.NDArray[np.float64]
+    ) -> tuple[CloudIndex, npt.NDArray[np.intp] | None]:
+        """The points inside a world box (boundaries included), as an index of their own.
+
+        Returns:
+            the sub-index (``self`` when every point is inside) and (M',) the kept points'
+            indices into ``self.points`` (None when every point is inside).
+        """
+        inside = np.all((self.points >= lo) & (self.points <= hi), axis=1)
+        if inside.all():
+            return self, None
+        return CloudIndex(self.points[inside], self.yaw_bins), np.flatnonzero(inside)
+
     def bin_angle(self, yaw_bin: int) -> float:
         """The yaw of a bin, rad (bins split a quarter turn: boxes repeat every 90°)."""
         return 0.5 * np.pi * yaw_bin / self.yaw_bins
 
-    def tree(self, yaw_bin: int, z_scale: float = 1.0) -> cKDTree:
-        """The KD-tree of the points turned by ``-bin_angle(yaw_bin)`` about world z, z times ``z_scale``."""
-        key = (yaw_bin, z_scale)
+    def tree(self, yaw_bin: int, scale: tuple[float, float, float] = (1.0, 1.0, 1.0)) -> cKDTree:
+        """The KD-tree of the points turned by ``-bin_angle(yaw_bin)`` about world z, then each axis
+        times ``scale`` (so that a box of about that aspect is a cube in the tree's space)."""
+        key = (yaw_bin, scale)
         if key not in self._trees:
             turned = self.points @ yaw_rotation(self.bin_angle(yaw_bin))  # p @ Rz = Rz(-a) p
-            turned[:, 2] *= z_scale
+            turned *= np.asarray(scale)
             self._trees[key] = cKDTree(turned, balanced_tree=False, compact_nodes=False)
         return self._trees[key]
 
@@ -225,23 +247,38 @@ def _yaw_bins(R: npt.NDArray[np.float64], bins: int) -> npt.NDArray[np.int64]:
     return np.rint(yaw / (0.5 * np.pi / bins)).astype(np.int64) % bins
 
 
+def _rotate(R: npt.NDArray[np.float64], v: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+    """(N, ..., 3) R[n] @ v[n, ...] for (N, 3, 3) R, written out (faster than einsum on 3x3)."""
+    shape = (R.shape[0],) + (1,) * (v.ndim - 2)
+    return np.stack(
+        [sum(R[:, i, j].reshape(shape) * v[..., j] for j in range(3)) for i in range(3)], axis=-1
+    )
+
+
 def _probes(
     index: CloudIndex, R: npt.NDArray[np.float64], origin: npt.NDArray[np.float64],
     lo: npt.NDArray[np.float64], hi: npt.NDArray[np.float64], counts: npt.NDArray[np.int64],
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Cells of one box per candidate: (P,) candidate, (P,) cell id, (P, 3) centres, (P,) cube half sides."""
+    """Cells of one box per candidate: (P,) candidate, (P,) cell id, (P, 3) world centres, (N, 3) cell half sides."""
     size = np.maximum(hi - lo, 0.0)
     axes = [(np.arange(k) + 0.5) / k for k in counts]
     fractions = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)  # (C, 3)
     centres = lo[:, None, :] + fractions[None] * size[:, None, :]  # (N, C, 3) grasp frame
-    world = origin[:, None, :] + np.einsum("nij,ncj->nci", R, centres)  # (N, C, 3)
+    world = origin[:, None, :] + _rotate(R, centres)  # (N, C, 3)
     half = 0.5 * size / counts  # (N, 3)
     # Cells whose bounding cube misses the cloud's bounding box, and empty boxes, are dropped.
-    reach = np.einsum("nij,nj->ni", np.abs(R), half)  # world half extents
+    reach = _rotate(np.abs(R), half)  # world half extents
     outside = np.maximum(np.maximum(index.lo - world, world - index.hi), 0.0)
     keep = (outside <= reach[:, None, :] + TOLERANCE).all(axis=2) & (hi >= lo).all(axis=1)[:, None]
     cand, cell_id = np.nonzero(keep)
-    return cand, cell_id, world[cand, cell_id], half[cand]
+    return cand, cell_id, world[cand, cell_id], half
+
+
+def _cube_scale(reach: npt.NDArray[np.float64]) -> tuple[float, float, float]:
+    """Axis scales (x = 1) that make the median (P, 3) half extents equal, in steps of ``SCALE_STEP``."""
+    typical = np.maximum(np.median(reach, axis=0), TOLERANCE)
+    steps = np.maximum(np.round(typical[0] / typical[1:] / SCALE_STEP), 1) * SCALE_STEP
+    return (1.0, float(steps[0]), float(steps[1]))
 
 
 def gather(
@@ -272,11 +309,17 @@ def gather(
     empty = Gathered(np.zeros(0, np.intp), np.zeros(0, np.intp), np.zeros((3, 0)), np.zeros(0, bool))
     if n == 0 or len(index) == 0:
         return empty
+    # Only points inside the world bounds of every box can be found: search those alone
+    # (above a table the hand never reaches, most of the cloud drops out here).
+    index, kept = index.within(*world_bounds(T_world_grasp, lo, hi))
+    if len(index) == 0:
+        return empty
     R = T_world_grasp[:, :3, :3]
     origin = T_world_grasp[:, :3, 3]
     yaw_bin = _yaw_bins(R, index.yaw_bins)
-    turns = np.stack([yaw_rotation(index.bin_angle(b)) for b in range(index.yaw_bins)])  # (Y, 3, 3)
-    R_turned = np.einsum("nji,njk->nik", turns[yaw_bin], R)  # Rz(-a) R
+    angles = np.array([index.bin_angle(b) for b in range(index.yaw_bins)])
+    turns = np.stack([yaw_rotation(a) for a in angles])  # (Y, 3, 3)
+    R_turned = np.matmul(turns[yaw_bin].transpose(0, 2, 1), R)  # Rz(-a) R
     size = np.maximum(hi - lo, 0.0)
     grids = [np.maximum(np.ceil(size[:, b].max(axis=0) / cell - 1e-9).astype(np.int64), 1) for b in range(n_boxes)]
     cand_parts, point_parts, box_parts, cell_parts = [], [], [], []
@@ -284,20 +327,22 @@ def gather(
         cand, cell_id, world, half = _probes(index, R, origin, lo[:, b], hi[:, b], grids[b])
         if cand.size == 0:
             continue
-        turned = np.einsum("pji,pj->pi", turns[yaw_bin[cand]], world)  # Rz(-a) p
-        reach = np.einsum("pij,pj->pi", np.abs(R_turned[cand]), half)  # (P, 3) half extents, turned frame
-        # Stretch z so the typical cell is a cube: its cube then hugs it on every axis.
-        z_scale = float(np.round(np.median(reach[:, :2].max(axis=1)) / max(np.median(reach[:, 2]), TOLERANCE), 1))
-        z_scale = max(z_scale, 0.1)
-        turned[:, 2] *= z_scale
-        radius = np.maximum(reach[:, :2].max(axis=1), z_scale * reach[:, 2]) * (1 + 1e-9) + TOLERANCE
+        c, s = np.cos(angles)[yaw_bin[cand]], np.sin(angles)[yaw_bin[cand]]
+        turned = np.stack(  # Rz(-a) p
+            [c * world[:, 0] + s * world[:, 1], c * world[:, 1] - s * world[:, 0], world[:, 2]], axis=1
+        )
+        reach = _rotate(np.abs(R_turned), half)[cand]  # (P, 3) half extents, turned frame
+        # Stretch y and z so the typical cell is a cube: its cube then hugs it on every axis.
+        scale = _cube_scale(reach)
+        turned *= np.asarray(scale)
+        radius = (reach * np.asarray(scale)).max(axis=1) * (1 + 1e-9) + TOLERANCE
         size_bin = np.floor(np.log(radius / radius.min()) / np.log(RADIUS_BIN)).astype(np.int64)
         groups = yaw_bin[cand] * (size_bin.max() + 1) + size_bin
         for group in np.unique(groups):
             chosen = np.flatnonzero(groups == group)
             probes = cKDTree(turned[chosen])
             pairs = probes.sparse_distance_matrix(
-                index.tree(int(yaw_bin[cand[chosen[0]]]), z_scale), float(radius[chosen].max()), p=np.inf,
+                index.tree(int(yaw_bin[cand[chosen[0]]]), scale), float(radius[chosen].max()), p=np.inf,
                 output_type="ndarray",
             )
             hit = chosen[pairs["i"]]
@@ -312,28 +357,61 @@ def gather(
     box = np.concatenate(box_parts)
     cell_id = np.concatenate(cell_parts)
     xyz = to_grasp_frames(index, T_world_grasp, cand, point)
-    return Gathered(cand, point, xyz, _owned(xyz, cand, box, cell_id, lo, hi, grids))
+    owned = _owned(xyz, cand, box, cell_id, lo, hi, grids)
+    return Gathered(cand, point if kept is None else kept[point], xyz, owned)
+
+
+def world_bounds(
+    T_world_grasp: npt.NDArray[np.float64], lo: npt.NDArray[np.float64], hi: npt.NDArray[np.float64]
+) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+    """(3,) lower and (3,) upper corner of the world box bounding every non-empty box (N, B, 3)."""
+    R = T_world_grasp[:, :3, :3]
+    centre = 0.5 * (lo + hi)  # (N, B, 3) grasp frame
+    half = 0.5 * np.maximum(hi - lo, 0.0)
+    world = T_world_grasp[:, None, :3, 3] + np.einsum("nij,nbj->nbi", R, centre)
+    reach = np.einsum("nij,nbj->nbi", np.abs(R), half)
+    real = (hi >= lo).all(axis=2)
+    if not real.any():
+        return np.full(3, np.inf), np.full(3, -np.inf)
+    return (world - reach)[real].min(axis=0) - TOLERANCE, (world + reach)[real].max(axis=0) + TOLERANCE
 
 
 def _owned(
     xyz: np.ndarray, cand: np.ndarray, box: np.ndarray, cell_id: np.ndarray,
     lo: np.ndarray, hi: np.ndarray, grids: list[np.ndarray],
 ) -> np.ndarray:
-    owned = np.zeros(cand.shape[0], dtype=bool)
-    earlier = np.zeros(cand.shape[0], dtype=bool)
-    for b in range(lo.shape[1]):
-        counts = grids[b]
-        within = np.ones(cand.shape[0], dtype=bool)
-        own_cell = np.zeros(cand.shape[0], dtype=np.int64)
+    """(K,) True where the pair's point is inside its box, in the cell that found it, and in no earlier box."""
+    n_boxes = lo.shape[1]
+    flat = cand * n_boxes + box  # the pair's own box among the (N * B) boxes
+    lo_axes = [np.ascontiguousarray(lo[..., axis]).reshape(-1) for axis in range(3)]  # (N * B,) each
+    hi_axes = [np.ascontiguousarray(hi[..., axis]).reshape(-1) for axis in range(3)]
+    counts = np.stack(grids)  # (B, 3)
+    within = np.ones(cand.shape[0], dtype=bool)
+    for axis in range(3):
+        within &= (xyz[axis] >= lo_axes[axis][flat]) & (xyz[axis] <= hi_axes[axis][flat])
+    rows = np.flatnonzero(within)
+    flat_rows, box_rows = flat[rows], box[rows]
+    own_cell = np.zeros(rows.shape[0], dtype=np.int64)
+    for axis in range(3):
+        if (counts[:, axis] == 1).all():
+            continue  # one cell along this axis: index 0
+        low, high = lo_axes[axis][flat_rows], hi_axes[axis][flat_rows]
+        count = counts[box_rows, axis]
+        step = np.maximum(high - low, TOLERANCE) / count
+        index_axis = np.minimum(((xyz[axis, rows] - low) / step).astype(np.int64), count - 1)
+        own_cell = own_cell * count + index_axis
+    keep = own_cell == cell_id[rows]
+    for earlier in range(n_boxes - 1):  # a point also inside an earlier box belongs to that one
+        later = rows[keep & (box_rows > earlier)]
+        if later.size == 0:
+            continue
+        inside = np.ones(later.shape[0], dtype=bool)
         for axis in range(3):
-            low, high = lo[:, b, axis][cand], hi[:, b, axis][cand]
-            value = xyz[axis]
-            within &= (value >= low) & (value <= high)
-            step = np.maximum(high - low, TOLERANCE) / counts[axis]
-            index_axis = np.clip(np.floor((value - low) / step), 0, counts[axis] - 1).astype(np.int64)
-            own_cell = own_cell * counts[axis] + index_axis
-        owned |= (box == b) & within & ~earlier & (own_cell == cell_id)
-        earlier |= within
+            value = xyz[axis, later]
+            inside &= (value >= lo[cand[later], earlier, axis]) & (value <= hi[cand[later], earlier, axis])
+        keep[np.searchsorted(rows, later[inside])] = False
+    owned = np.zeros(cand.shape[0], dtype=bool)
+    owned[rows[keep]] = True
     return owned
 
 
@@ -345,10 +423,10 @@ def to_grasp_frames(
 ) -> npt.NDArray[np.float64]:
     """(3, K) cloud point ``point[k]`` in the grasp frame of candidate ``cand[k]`` (rows x, y, z), m."""
     out = np.zeros((3, cand.shape[0]))
-    delta = [index.column(a)[point] - T_world_grasp[:, a, 3][cand] for a in range(3)]
+    delta = [index.column(a)[point] - np.ascontiguousarray(T_world_grasp[:, a, 3])[cand] for a in range(3)]
     for axis in range(3):
         for a in range(3):
-            component = T_world_grasp[:, a, axis]  # world component a of grasp axis
+            component = np.ascontiguousarray(T_world_grasp[:, a, axis])  # world component a of grasp axis
             if np.any(component):  # top-down frames skip the zero components
                 out[axis] += delta[a] * component[cand]
     return out

@@ -123,18 +123,17 @@ def _empty(config: PlannerConfig) -> GraspSet:
     return GraspSet.empty(PLANNER_NAME, config.gripper.kind, ALL_FEATURE_NAMES)
 
 
-def scene_cloud(scene: Scene, depth: npt.NDArray[np.floating], stride: int) -> CloudIndex:
+def scene_cloud(context: FeatureContext, stride: int) -> CloudIndex:
     """The scene's cloud (every ``stride``-th pixel each way, the table included) for the hand fit.
 
     Args:
-        scene: the scene (intrinsics and camera pose).
-        depth: (H, W) depth to back-project, m (NaN or 0 = invalid).
+        context: the prepared scene (filtered depth, intrinsics and camera pose).
         stride: pixel stride.
     """
-    sub = np.asarray(depth, dtype=np.float64)[::stride, ::stride]
+    sub = np.asarray(context.depth, dtype=np.float64)[::stride, ::stride]
     rows, cols = np.nonzero(np.isfinite(sub) & (sub > 0))
     uv = np.stack([cols * stride, rows * stride], axis=1).astype(np.float64)
-    return CloudIndex(cam_to_world(pixels_to_cam(uv, sub[rows, cols], scene.K), scene.T_world_cam))
+    return CloudIndex(cam_to_world(pixels_to_cam(uv, sub[rows, cols], context.K), context.T_world_cam))
 
 
 def surviving_pairs(
@@ -176,7 +175,7 @@ def grasps_for_pairs(
     i: npt.NDArray[np.integer],
     j: npt.NDArray[np.integer],
     config: PlannerConfig,
-    cloud: CloudIndex,
+    cloud: CloudIndex | None = None,
     progress: Progress = _no_progress,
     start: float = PROGRESS_PAIRS,
 ) -> GraspSet:
@@ -187,12 +186,15 @@ def grasps_for_pairs(
         contacts: the contact table the indices refer to.
         i, j: (N,) contact indices of the pairs.
         config: planner settings.
-        cloud: the scene cloud the hand's approach is checked against.
+        cloud: the scene cloud the hand's approach is checked against; None builds it
+            (:func:`scene_cloud`).
         progress: progress callback.
         start: progress fraction at the start.
     """
     if i.shape[0] == 0:
         return _empty(config)
+    if cloud is None:
+        cloud = scene_cloud(context, config.sweep.cloud_stride)
     parts = []
     n = i.shape[0]
     for begin in range(0, n, FEATURE_CHUNK_SIZE):
@@ -267,8 +269,7 @@ def plan(
     chosen = sample_indices(i.shape[0], config.candidates.sample_size, seed)
     if chosen.size == 0:
         logger.warning("scene %r: every pair was removed by the prefilter", scene.name)
-    cloud = scene_cloud(scene, context.depth, config.sweep.cloud_stride)
-    grasps = grasps_for_pairs(context, contacts, i[chosen], j[chosen], config, cloud, report)
+    grasps = grasps_for_pairs(context, contacts, i[chosen], j[chosen], config, progress=report)
     report(PROGRESS_DONE, f"{len(grasps)} candidates")
     return grasps
 
@@ -321,8 +322,7 @@ def features_for_keys(
     inverse = inverse.reshape(-1)
     contacts = contact_table(context, unique)
     i, j = inverse[: len(keys)], inverse[len(keys) :]
-    cloud = scene_cloud(scene, context.depth, config.sweep.cloud_stride)
-    return grasps_for_pairs(context, contacts, i, j, config, cloud)
+    return grasps_for_pairs(context, contacts, i, j, config)
 
 
 # --------------------------------------------------------------------------- explain

@@ -163,7 +163,7 @@ def test_the_fit_count_is_the_check_at_the_fitted_pose_and_opening(seed: int) ->
     fit = fit_hand(CloudIndex(points), top_down_poses(c1, c2), np.stack([c1, c2], axis=1), 0.0)
     oracle = _oracle_counts(points, fit.T_world_grasp, fit.opening, PANDA, PREGRASP)
     np.testing.assert_array_equal(fit.swept_points, oracle)
-    oracle_enlarged = _oracle_counts(points, fit.T_world_grasp, fit.opening, PANDA, PREGRASP, 0.005)
+    oracle_enlarged = _oracle_counts(points, fit.T_world_grasp, fit.opening, PANDA, PREGRASP, SweepConfig().enlarge)
     np.testing.assert_array_equal(fit.enlarged_points, oracle_enlarged)
     assert np.all(fit.opening <= PANDA.max_width + 1e-12)
     assert fit.collides.any() and not fit.collides.all()
