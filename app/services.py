@@ -455,7 +455,7 @@ class Services:
     def label_record(self, name: str, key: str) -> tuple[int, str] | None:
         """One candidate's current label of a catalogue scene: (value, winning source), or None."""
         store_name = self.store_name(name)
-        if self.store.scene(store_name) is None:
+        if not self.store.has_scene(store_name):
             return None
         record = self.store.current_label(store_name, key)
         return None if record is None else (record.value, record.source)
