@@ -21,6 +21,7 @@ import numpy.typing as npt
 from app.cache import LRU
 from app.config import ServeConfig
 from app.contributions import ScoreBreakdown, breakdown_of
+from app.live import REFIT_EVERY, LiveRanker
 from app.planner_choice import (
     EDGE_PAIRS,
     metric_units,
@@ -178,6 +179,7 @@ class Services:
             self.register_model(path)
         self.default_ranker = next(iter(self._models), HEURISTIC)
         self.store = LabelStore(config.db)
+        self.live = LiveRanker(self._live_arrays, REFIT_EVERY, str(config.db))
         self._offer_trained_model()
         self._registered: set[tuple[str, str]] = set()
         self.train_lock = threading.Lock()
@@ -195,6 +197,25 @@ class Services:
                 self.register_model(trained)
             except ValueError as exc:  # a broken file must not stop the server
                 logger.warning("not offering %s: %s", trained, exc)
+
+    def _live_arrays(self) -> dict:
+        from labeling.training_set import training_arrays
+
+        return training_arrays(self.store, None, self.planner_config, self.catalog.roots())
+
+    def live_scores(self, grasps: GraspSet | None) -> npt.NDArray[np.float64] | None:
+        """(N,) the live ranker's scores of ``grasps`` (columns by name), or None before its
+        first fit or when it cannot score these candidates (another planner's features)."""
+        from core.ranking import score_grasps
+        from core.ranking.errors import ModelFeatureMismatchError
+
+        live = self.live.current
+        if live is None or grasps is None:
+            return None
+        try:
+            return score_grasps(live.model, grasps)
+        except ModelFeatureMismatchError:
+            return None
 
     def ranker_names(self) -> list[str]:
         """Heuristic, then each registered model by file name."""
