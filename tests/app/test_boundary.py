@@ -151,15 +151,17 @@ def test_values_outside_the_offer_are_refused_and_state_kept(app: GraspLabApp, t
             state = session.state
             n = len(client.notifications)
             for label, value in (
+                # Typed planner values are checked (with a notice) when Re-plan applies them (issue 13 §5).
                 ("Scene", str(outside)), ("Scene", "/etc"), ("Scene", "../single_001"), ("Sample size", 10**9),
-                ("Sample size", 1), ("Seed", -1), ("Colour by", "nonsense"), ("Show", "everything"),
+                ("Re-plan", True), ("Sample size", 1), ("Re-plan", True), ("Seed", -1), ("Re-plan", True),
+                ("Colour by", "nonsense"), ("Show", "everything"),
                 ("Top N (0 = all)", 10**6), ("Order", "random"), ("Hole fill", "magic"), ("Speed", "100x"),
             ):
                 await client.update(label, value)
             await wait_until(client, lambda: len(client.notifications) >= n + 12)
             await client.collect(1.0)
             assert (state.scene_name, state.sample_size, state.seed, state.color_by) == (SCENE, SAMPLE, 0, "score")
-            assert (state.filters.labels, state.filters.top_n, state.order, state.speed) == ("all", 0, "filtered", "1x")
+            assert (state.filters.labels, state.filters.top_n, state.order, state.speed) == ("all", 0, "score", "1x")
             assert state.depth_view.fill == "far"
             bodies = [body for _, body in client.notifications[n:]]
             scene_errors = {b for b in bodies if b.startswith("Scene")}
@@ -167,7 +169,7 @@ def test_values_outside_the_offer_are_refused_and_state_kept(app: GraspLabApp, t
             assert any("1..400" in b or "10..400" in b for b in bodies)
             # The widgets show the state again, not the refused values.
             assert client.values[client.components["Colour by"]] == "score"
-            assert client.values[client.components["Sample size"]] == SAMPLE
+            assert client.values[client.components["Sample size"]] == str(SAMPLE)
 
     run_async(run)
 
