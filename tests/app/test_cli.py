@@ -9,6 +9,8 @@ from pathlib import Path
 
 import pytest
 
+from tests.app.bad_scenes import BAD_SCENES, expected_error, zero_depth
+
 GRASPLAB = [sys.executable, "-c", "from app.cli import entrypoint; entrypoint()"]
 
 
@@ -48,53 +50,6 @@ def test_info_on_bad_scene(scene_dir: Path, corruption, expected: str) -> None:
     assert len(lines) == 1 and expected in lines[0], result.stderr
 
 
-def _nest_deeply(folder: Path) -> None:
-    data = json.loads((folder / "scene.json").read_text())
-    depth = 5000  # far past the interpreter's recursion limit
-    text = json.dumps(data)[:-1] + ', "extra": ' + "[" * depth + "]" * depth + "}"
-    (folder / "scene.json").write_text(text)
-
-
-def _edit_json(folder: Path, edit) -> None:
-    data = json.loads((folder / "scene.json").read_text())
-    edit(data)
-    (folder / "scene.json").write_text(json.dumps(data))
-
-
-def _k_as_strings(folder: Path) -> None:
-    _edit_json(folder, lambda d: d.update(K=[[str(v) for v in row] for row in d["K"]]))
-
-
-def _zero_depth(folder: Path) -> None:
-    import cv2
-    import numpy as np
-
-    shape = cv2.imread(str(folder / "depth.png"), cv2.IMREAD_UNCHANGED).shape
-    cv2.imwrite(str(folder / "depth.png"), np.zeros(shape, np.uint16))
-
-
-def _missing_urdf(folder: Path) -> None:
-    _edit_json(folder, lambda d: d["objects"][0].update(urdf="meshes/gone.urdf"))
-
-
-def _missing_pybullet_data_urdf(folder: Path) -> None:
-    _edit_json(folder, lambda d: d["objects"][0].update(urdf="pybullet_data:no_such_object.urdf"))
-
-
-# issue 12 §3: each malformed scene gets one line naming the file and the field.
-BAD_SCENES = [
-    ("deep nesting", _nest_deeply, "scene.json: file: expected valid JSON (nested too deeply)"),
-    ("K strings", _k_as_strings, "scene.json: K[0][0]: expected a number, got '140.0'"),
-    ("zero depth", _zero_depth, "depth.png: depth: no valid depth"),
-    ("missing urdf", _missing_urdf, "scene.json: objects[0].urdf: file 'meshes/gone.urdf' does not exist in the scene folder"),
-    (
-        "missing pybullet_data urdf",
-        _missing_pybullet_data_urdf,
-        "scene.json: objects[0].urdf: file 'no_such_object.urdf' does not exist in pybullet_data",
-    ),
-]
-
-
 def assert_one_line_error(result: subprocess.CompletedProcess[str], expected: str) -> None:
     assert result.returncode == 2, result.stderr
     assert "Traceback" not in result.stderr
@@ -105,13 +60,26 @@ def assert_one_line_error(result: subprocess.CompletedProcess[str], expected: st
 
 @pytest.mark.parametrize(("label", "corrupt", "expected"), BAD_SCENES, ids=[b[0] for b in BAD_SCENES])
 def test_info_refuses_a_malformed_scene_with_one_line(scene_dir: Path, label: str, corrupt, expected: str) -> None:
+    expected = expected_error(expected, scene_dir)
     corrupt(scene_dir)
     assert_one_line_error(run_cli("info", str(scene_dir)), expected)
 
 
+@pytest.mark.parametrize(("label", "corrupt", "expected"), BAD_SCENES, ids=[b[0] for b in BAD_SCENES])
+def test_serve_refuses_a_malformed_start_scene_with_one_line(
+    scene_dir: Path, tmp_path: Path, label: str, corrupt, expected: str
+) -> None:
+    expected = expected_error(expected, scene_dir)
+    corrupt(scene_dir)
+    from tests.app.browser import free_port
+
+    result = run_cli("serve", "--scene", str(scene_dir), "--port", str(free_port()), "--db", str(tmp_path / "l.sqlite"))
+    assert_one_line_error(result, expected)
+
+
 @pytest.mark.parametrize("command", [["plan", "{scene}"], ["label", "{scene}", "--key", "k", "--value", "1", "--labeler", "a"]])
 def test_other_commands_refuse_an_all_zero_depth_scene_alike(scene_dir: Path, tmp_path: Path, command: list[str]) -> None:
-    _zero_depth(scene_dir)
+    zero_depth(scene_dir)
     args = [a.format(scene=scene_dir) for a in command]
     assert_one_line_error(run_cli(*args, cwd=tmp_path), "depth.png: depth: no valid depth")
 
