@@ -234,6 +234,20 @@ class RunSim(Intent):
 
 
 @dataclass(frozen=True)
+class SetAdjust(Intent):
+    """Adjust the best candidates (seed 004): ``off``, ``local`` or ``global``."""
+
+    value: object
+
+
+@dataclass(frozen=True)
+class SetAdjustView(Intent):
+    """The view the adjustment runs on: the scene's cloud or the hand camera."""
+
+    value: object
+
+
+@dataclass(frozen=True)
 class SetSimMode(Intent):
     value: object
 

@@ -23,6 +23,15 @@ import viser
 
 from app import intents as i
 from app import validate
+from app.adjust_view import (
+    ADJUST_MODES,
+    ADJUST_VIEWS,
+    VIEW_HAND,
+    AdjustedRun,
+    adjust_keys,
+    best_keys,
+    colour_set,
+)
 from app.config import ServeConfig
 from app.events import (
     Event,
@@ -34,6 +43,7 @@ from app.events import (
     ViewShared,
 )
 from app.intents import Intent
+from app.panels.adjust import AdjustPanel
 from app.panels.candidates import CandidatesLayer
 from app.panels.inspection import InspectionPanel
 from app.panels.inspector import InspectorPanel
@@ -73,6 +83,7 @@ from app.state import (
 from app.view_model import LABEL_FILTERS, FilterState, candidate_colors
 from core.errors import GraspLabError
 from core.grasps import GraspSet
+from core.planners.adjust import TERM_UNITS
 
 logger = logging.getLogger("grasplab.app")
 MAX_PENDING = 256  # intents queued per client; beyond this a flood is dropped
@@ -135,6 +146,8 @@ class Session:
         self.candidates = CandidatesLayer(client, self.dispatch)
         self.inspector = InspectorPanel(client)
         self.sim = SimPanel(client, self.dispatch)
+        self.adjust = AdjustPanel(client, self.dispatch)
+        self._adjust_generation = 0
         self.labeling.bind_hotkeys()
         self._worker = threading.Thread(target=self._run, name=f"grasplab-session-{client.client_id}", daemon=True)
 
@@ -254,6 +267,7 @@ class Session:
         self.inspection.render_key(selected_key(state))
         self._render_labeling()
         self.sim.render(state)
+        self.adjust.render(state)
 
     def _render_labeling(self) -> None:
         self.labeling.render(self.state, self._may(Permission.LABEL), self._may(Permission.TRAIN))
@@ -275,7 +289,7 @@ class Session:
         state = self.state
         if state.grasps is None:
             return
-        colors, legend = candidate_colors(state.grasps, state.labels, state.color_by, self.services.units)
+        colors, legend = candidate_colors(colour_set(state.grasps, state.adjusted), state.labels, state.color_by, self._units)
         self.candidates.set_colors(colors)
         self.client.flush()
         self.inspection.render_legend(legend)
@@ -465,6 +479,7 @@ class Session:
         self.inspection.progress(None)
         key, self.state.pending_key = self.state.pending_key, None
         self._show_grasps(grasps, key)
+        self._adjust()
 
     def _show_grasps(self, grasps: GraspSet, key: str | None) -> None:
         """Draw a (re)ranked run: rebuild the glyph node once, colour and filter it, select ``key``."""
@@ -484,7 +499,7 @@ class Session:
                                         hide_prefiltered=state.filters.hide_prefiltered)
         state.mask = compute_mask(state)
         self._drawn = drawn_mask(state)
-        colors, legend = candidate_colors(grasps, state.labels, state.color_by, self.services.units)
+        colors, legend = candidate_colors(colour_set(grasps, state.adjusted), state.labels, state.color_by, self._units)
         self.candidates.show(grasps, colors, self._drawn)
         self.inspection.render_planner(state, self.services.ranker_names())
         self.inspection.render_options(state, feature_bounds(grasps, state.filters.range_feature))
@@ -644,6 +659,7 @@ class Session:
             grasps, index, int(state.labels[index]), state.sources.get(key), view.explanation,
             self.services.label_sources(name, key), view.breakdown, view.pair_image,
         )
+        self._show_adjustment(key)
         self.client.flush()
         self._save_resume()
         if share:
@@ -1012,6 +1028,90 @@ class Session:
         elif isinstance(event, ReplayShared):
             if self._following():
                 self._show_replay(event.outcome, event.key, event.mode, play=False)
+
+    # ------------------------------------------------------------------ adjustment (seed 004)
+
+    @property
+    def _units(self) -> dict[str, str]:
+        return {**self.services.units, **TERM_UNITS}
+
+    def on_set_adjust(self, intent: i.SetAdjust) -> None:
+        self.require(Permission.VIEW, "Adjust")
+        self.state.adjust = validate.choice(intent.value, ADJUST_MODES, "Adjust")
+        self._adjust()
+
+    def on_set_adjust_view(self, intent: i.SetAdjustView) -> None:
+        self.require(Permission.SIM if intent.value == VIEW_HAND else Permission.VIEW, "Adjust on the hand camera")
+        self.state.adjust_view = validate.choice(intent.value, ADJUST_VIEWS, "Adjust on")
+        self._adjust()
+
+    def _adjust(self) -> None:
+        """Adjust the shown candidates' best in a job thread (the hand camera in a sim worker); the newest wins."""
+        state = self.state
+        self._adjust_generation += 1
+        generation = self._adjust_generation
+        if state.adjusted is not None:
+            state.adjusted = None
+            if state.color_by in TERM_UNITS:  # an adjust_* colour goes with its run
+                state.color_by = "score"
+            if state.grasps is not None:
+                self.inspection.render_options(state, feature_bounds(state.grasps, state.filters.range_feature))
+            self._recolor()
+        if state.adjust == "off" or state.grasps is None or state.grasps_scene is None:
+            self.adjust.status("")
+            self.adjust.clear()
+            return
+        name, grasps, search, view = state.grasps_scene, state.grasps, state.adjust, state.adjust_view
+        chosen = best_keys(grasps)
+        keys = [str(grasps.keys[k]) for k in chosen]
+        poses, widths = grasps.T_world_grasp[chosen].copy(), grasps.width[chosen].copy()
+        self.adjust.status(f"adjusting {len(keys)} candidates ({search}, {view}) …")
+
+        def work() -> None:
+            try:
+                scene = self.services.catalog.load(name)
+                if view == VIEW_HAND:
+                    path = self.services.catalog.path(name)
+                    found = self.services.run_in_worker(adjust_keys, scene, keys, poses, widths, search, view,
+                                                        path if path.is_dir() else None)
+                else:
+                    found = adjust_keys(scene, keys, poses, widths, search, view)
+            except Exception as exc:
+                failure = exc
+                self._later(lambda: self._adjust_failed(generation, failure))
+                return
+            self._later(lambda: self._adjust_done(generation, AdjustedRun(name, search, view, *found)))  # type: ignore[misc]
+
+        threading.Thread(target=work, name="grasplab-adjust", daemon=True).start()
+
+    def _adjust_failed(self, generation: int, exc: Exception) -> None:
+        if generation == self._adjust_generation:
+            self.adjust.status("")
+            raise exc
+
+    def _adjust_done(self, generation: int, run: AdjustedRun) -> None:
+        state = self.state
+        if generation != self._adjust_generation or not run.matches(state.grasps_scene, state.adjust, state.adjust_view):
+            return
+        state.adjusted = run
+        statuses = [result.status for result in run.results.values()]
+        self.adjust.status(f"{statuses.count('adjusted')} of {len(statuses)} best candidates adjusted "
+                           f"({run.search}, {run.view}); colour by adjust_* to compare them")
+        self.inspection.render_options(state, feature_bounds(state.grasps, state.filters.range_feature))
+        self._recolor()
+        self._show_adjustment(selected_key(state))
+
+    def _show_adjustment(self, key: str | None) -> None:
+        """Draw the selected candidate's adjustment, or say why there is none."""
+        run = self.state.adjusted
+        if run is None or key is None:
+            self.adjust.clear()
+            return
+        result = run.results.get(key)
+        if result is None:
+            self.adjust.clear(f"`{key}` is not among the {len(run.results)} best candidates that were adjusted.")
+            return
+        self.adjust.show(result, run.clouds.get(key), run.search, run.view)
 
     # ------------------------------------------------------------------ simulation
 

@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import numpy.typing as npt
-
+from app.adjust_view import ADJUST_MODES, ADJUST_VIEWS, AdjustedRun, term_options
 from app.colormap import UNLABELED
 from app.permissions import Access
 from app.view_model import (
@@ -80,6 +80,10 @@ class ClientState:
     # simulation
     sim_mode: str = SIM_MODES[0]
     store_sim: bool = False
+    # grasp adjustment (seed 004; app.adjust_view)
+    adjust: str = ADJUST_MODES[0]
+    adjust_view: str = ADJUST_VIEWS[0]
+    adjusted: AdjustedRun | None = None  # the adjustment of the shown candidates' best
     speed: str = "1x"
     # applied once the next plan of the scene arrives (resume, follow, --select)
     pending_key: str | None = None
@@ -102,7 +106,7 @@ def color_options(state: ClientState) -> tuple[str, ...]:
     """What colour-by offers for the shown candidates."""
     if state.grasps is None:
         return BASE_COLOR_OPTIONS
-    return BASE_COLOR_OPTIONS + tuple(state.grasps.feature_names)
+    return BASE_COLOR_OPTIONS + tuple(state.grasps.feature_names) + term_options(state.adjusted)
 
 
 def range_options(state: ClientState) -> tuple[str, ...]:
