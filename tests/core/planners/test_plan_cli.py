@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from core.features.clearance import ALL_FEATURE_NAMES
 from core.grasps import GraspSet
 from core.scene_io import save_scene
 from tests.core.synthetic import box_on_table
@@ -45,11 +46,14 @@ def test_plan_json_round_trip(box_dir: Path, tmp_path: Path) -> None:
         assert np.linalg.det(R) == pytest.approx(1.0)
         np.testing.assert_allclose(R[:, 2], [0.0, 0.0, -1.0])
         np.testing.assert_allclose(T[3], [0, 0, 0, 1])
-        contacts = grasps.contacts_world[grasps.index_of(entry["key"])]
-        np.testing.assert_allclose(T[:3, 3], contacts.mean(axis=0), atol=1e-9)
-        # The origin lies between the contacts, on the segment joining them.
-        np.testing.assert_allclose(np.linalg.norm(contacts - T[:3, 3], axis=1), entry["width"] / 2, rtol=1e-9)
-        assert entry["width"] == pytest.approx(np.linalg.norm(contacts[1] - contacts[0]))
+        n = grasps.index_of(entry["key"])
+        contacts = grasps.contacts_world[n]
+        # The TCP is the contacts' midpoint moved the fitted depth down the approach.
+        depth = grasps.features[n, grasps.feature_names.index("grasp_depth")] / 1000
+        np.testing.assert_allclose(T[:3, 3], contacts.mean(axis=0) + depth * R[:, 2], atol=1e-6)
+        # The width is the Panda hand's fitted opening: at least the contacts' distance, at most 80 mm.
+        assert np.linalg.norm(contacts[1] - contacts[0]) <= entry["width"] <= 0.080 + 1e-9
+        assert entry["width"] == pytest.approx(grasps.width[n])
     assert data["grasps"][0]["key"] == grasps.keys[grasps.order()[0]]
 
 
@@ -58,19 +62,20 @@ def test_plan_explain_and_table(box_dir: Path) -> None:
     result = _run("plan", str(box_dir), "--sample", "500", "--explain", key, "--format", "json")
     assert result.returncode == 0, result.stderr
     details = json.loads(result.stdout)
-    assert details["key"] == key and len(details["features"]) == 42
-    assert details["width"] == pytest.approx(0.05, abs=0.002)
+    assert details["key"] == key and len(details["features"]) == len(ALL_FEATURE_NAMES)  # the 42 + clearance
+    assert details["width"] == pytest.approx(0.080)  # the opening: nothing beside the box
+    distance = next(f["value"] for f in details["features"] if f["name"] == "dist_3d_euclidean")
+    assert distance == pytest.approx(0.05, abs=0.002)  # the contacts' distance
     table = _run("plan", str(box_dir), "--sample", "500", "--top", "3", "--format", "table")
     assert table.returncode == 0 and len(table.stdout.strip().splitlines()) == 4
 
 
-def test_plan_on_a_scene_without_depth_prints_an_empty_list(tmp_path: Path) -> None:
+def test_plan_on_a_scene_without_depth_is_a_one_line_error(tmp_path: Path) -> None:
     scene = box_on_table(0.05)
     blank = save_scene(scene.with_depth(np.zeros(scene.shape, dtype=np.float32)), tmp_path / "blank")
     result = _run("plan", str(blank))
-    assert result.returncode == 0
-    assert json.loads(result.stdout)["grasps"] == []
-    assert "no valid depth" in result.stderr
+    assert result.returncode == 2 and result.stdout == ""  # bad input at the door (issue 12 §3)
+    assert "depth.png" in result.stderr and "no valid depth" in result.stderr and "Traceback" not in result.stderr
 
 
 def test_bad_arguments_exit_2_with_one_line(box_dir: Path) -> None:
@@ -101,8 +106,13 @@ def test_plan_scores_with_a_saved_model(box_dir: Path, tmp_path: Path) -> None:
     assert with_model.returncode == 0, with_model.stderr
     # The heuristic ranker reproduces the planner's own heuristic scores.
     assert json.loads(with_model.stdout) == json.loads(without.stdout)
-    reordered = HeuristicRanker().fit(X, np.tile([0, 1, 2], 4), np.zeros(12, dtype=int),
+    # Columns are taken by name: another order scores the same; a missing column is an error.
+    reordered = HeuristicRanker().fit(X[:, ::-1], np.tile([0, 1, 2], 4), np.zeros(12, dtype=int),
                                       feature_names=FEATURE_NAMES[::-1])
-    wrong = save_model(reordered, tmp_path / "bad.json")
+    again = _run("plan", str(box_dir), "--sample", "500", "--model", str(save_model(reordered, tmp_path / "r.json")))
+    assert json.loads(again.stdout) == json.loads(without.stdout)
+    renamed = HeuristicRanker().fit(np.c_[X, X[:, :1]], np.tile([0, 1, 2], 4), np.zeros(12, dtype=int),
+                                    feature_names=(*FEATURE_NAMES, "not_a_feature"))
+    wrong = save_model(renamed, tmp_path / "bad.json")
     result = _run("plan", str(box_dir), "--sample", "500", "--model", str(wrong))
-    assert result.returncode == 2 and "bad.json" in result.stderr
+    assert result.returncode == 2 and "bad.json" in result.stderr and "not_a_feature" in result.stderr
