@@ -7,18 +7,24 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 DEB_PACKAGES := libusb-1.0-0 chromium
 
-.PHONY: setup deb demo test bench lint model eval clean
+.PHONY: setup deb demo test bench lint model eval clean lock
 
 setup: deb $(STAMP)
 
 deb:
 	@bash scripts/ensure_deb.sh $(DEB_PACKAGES)
 
-$(STAMP): pyproject.toml
+# requirements.lock pins every dependency exactly (scripts/lock_requirements.py, `make lock`);
+# pyproject.toml keeps the ranges for installs into other environments.
+$(STAMP): pyproject.toml requirements.lock
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e '.[dev]'
+	$(BIN)/python -m pip install --quiet -r requirements.lock
+	$(BIN)/python -m pip install --quiet --no-deps -e '.[dev]'
 	@touch $(STAMP)
+
+lock:
+	$(BIN)/python scripts/lock_requirements.py
 
 demo: setup
 	$(BIN)/grasplab serve
