@@ -11,6 +11,7 @@ import dataclasses
 import logging
 import threading
 from collections.abc import Callable
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -50,6 +51,7 @@ logger = logging.getLogger("grasplab.app")
 HEURISTIC = "heuristic"
 SCENE_CACHE_SIZE = 8  # scenes (and their feature contexts) kept decoded in memory
 MODEL_CACHE_SIZE = 16
+MAX_PREFETCH = 6  # explanations queued ahead at most
 INSPECT_CACHE_SIZE = 512  # candidates' explanations, pair images and plots kept
 LABELED_PLAN_CACHE_SIZE = 8  # plans joined with the scene's labeled keys
 SIM_SEED = 0  # the browser's sim runs are deterministic
@@ -170,6 +172,9 @@ class Services:
         self._plan_locks: dict[tuple, threading.Lock] = {}
         self._contexts = LRU(SCENE_CACHE_SIZE)
         self._explained = LRU(INSPECT_CACHE_SIZE)
+        # Explanations of the candidates a labeler will likely select next, computed while they look.
+        self._explain_pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="grasplab-prefetch")
+        self._explaining: dict[tuple[str, str], Future] = {}
         self._figures = LRU(INSPECT_CACHE_SIZE)
         self._labeled_plans = LRU(LABELED_PLAN_CACHE_SIZE)
         self._models: dict[str, Path] = {}
@@ -415,11 +420,49 @@ class Services:
         from app.plots import pair_image
 
         cached = self._explained.get((name, key))
-        if cached is None:
-            explanation = self.explain(name, grasps, key)
-            cached = (explanation, pair_image(explanation))
-            self._explained.put((name, key), cached)
-        return cached  # type: ignore[return-value]
+        if cached is not None:
+            return cached  # type: ignore[return-value]
+        with self._lock:
+            running = self._explaining.get((name, key))
+        if running is not None and running.running():  # being prefetched now: wait rather than compute twice
+            return running.result()
+        explanation = self.explain(name, grasps, key)
+        cached = (explanation, pair_image(explanation))
+        self._explained.put((name, key), cached)
+        return cached
+
+    def prefetch(self, name: str, grasps: GraspSet, keys: list[str]) -> None:
+        """Explain these candidates in the background (the ones likely selected next), so
+        their inspector is ready when the labeler gets there."""
+        for key in keys:
+            with self._lock:
+                if len(self._explaining) >= MAX_PREFETCH:
+                    return  # keys come faster than explanations: the selections compute their own
+                if (name, key) in self._explaining or self._explained.get((name, key)) is not None:
+                    continue
+                future: Future = Future()
+                self._explaining[(name, key)] = future
+
+            def work(key: str = key, future: Future = future) -> None:
+                future.set_running_or_notify_cancel()
+                try:
+                    done = self._explained.get((name, key))
+                    if done is not None:  # a selection got there first
+                        future.set_result(done)
+                        return
+                    explanation = self.explain(name, grasps, key)
+                    from app.plots import pair_image
+
+                    result = (explanation, pair_image(explanation))
+                    self._explained.put((name, key), result)
+                    future.set_result(result)
+                except Exception as exc:  # the selection computes it again and reports the error
+                    future.set_exception(exc)
+                finally:
+                    with self._lock:
+                        self._explaining.pop((name, key), None)
+
+            self._explain_pool.submit(work)
 
     def inspect(self, name: str, grasps: GraspSet, index: int, ranker: str) -> InspectorView:
         """The inspector's content for candidate ``index`` under ``ranker`` (cached)."""
@@ -537,6 +580,7 @@ class Services:
         )
 
     def close(self) -> None:
+        self._explain_pool.shutdown(wait=False, cancel_futures=True)
         if self._backend is not None:
             self._backend.close()
         self.store.close()

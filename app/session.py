@@ -72,6 +72,7 @@ from app.state import (
     feature_bounds,
     index_of_key,
     labels_of,
+    likely_next,
     next_unlabeled_target,
     nothing_shown_reason,
     progress_percent,
@@ -664,6 +665,7 @@ class Session:
         self._save_resume()
         if share:
             self._share_view()
+        self.services.prefetch(name, grasps, [str(grasps.keys[k]) for k in likely_next(state)])
         self._later(lambda: self._plots_for(key))
 
     def _plots_for(self, key: str) -> None:

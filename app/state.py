@@ -190,6 +190,21 @@ def next_unlabeled_target(state: ClientState) -> int | None:
     return int(unlabeled[0]) if unlabeled.size else None
 
 
+def likely_next(state: ClientState) -> list[int]:
+    """The candidates a labeler will likely select next: the best unlabeled one besides the
+    selection (where a label moves on to), then the next and previous in the walk order."""
+    order = walk_order(state)
+    candidates = []
+    unlabeled = order[(state.labels[order] == UNLABELED) & (order != (state.selected if state.selected is not None else -1))]
+    if unlabeled.size:
+        candidates.append(int(unlabeled[0]))
+    for direction in (+1, -1):
+        target = step_target(state, direction)
+        if target is not None and target not in candidates and target != state.selected:
+            candidates.append(target)
+    return candidates
+
+
 def density_limit(density: str) -> int | None:
     """The number of glyphs a density option draws (None: all)."""
     return None if density == "all" else int(density.replace(",", ""))

@@ -60,7 +60,8 @@ def main() -> None:
         scene, T, width, view = _view()
     gripper = GripperSpec.panda()
     model = box_model(gripper)
-    report: dict[str, object] = {"cpu_count": os.cpu_count(), "scene": scene.name, "view_points": int(view.points_world.shape[0])}
+    report: dict[str, object] = {"cpu_count": os.cpu_count(), "load_average_1min": round(os.getloadavg()[0], 2),
+                                 "scene": scene.name, "view_points": int(view.points_world.shape[0])}
     config = AdjustConfig()
     times = []
     for _ in range(args.repeats):
@@ -93,7 +94,8 @@ def main() -> None:
             "speedup_median": round(naive / fast, 1),
             "speedup_cpu": round(naive_cpu / max(statistics.median(cpu), 1e-9), 1),
             "same_pose_as_naive": bool(np.allclose(result.T_adjusted, naive_result.T_adjusted, atol=1e-9)),
-            "target": f"median {fast:.3f} s vs <= {target} s: {'met' if fast <= target else 'MISSED'}",
+            "target": f"<= {target} s: wall median {fast:.3f} s {'met' if fast <= target else 'MISSED'}, "
+                      f"CPU {statistics.median(cpu):.3f} s {'met' if statistics.median(cpu) <= target else 'MISSED'}",
         }
     print(json.dumps(report, indent=2))
 
