@@ -56,9 +56,9 @@ CLOUD_STRIDE = 4  # pixel stride of the checked cloud: 4 px is 3.2 mm at 0.6 m
 FINGER_CELL = 0.080  # m, above a finger region's sides (about 27 x 50 x 65 mm)
 PALM_CELL = 0.250  # m, above the palm region's (about 70 x 215 x 215 mm)
 YAW_BINS = 6
-RADIUS_BIN = 1.04  # cube sizes within this ratio share one tree query
+RADIUS_BIN = 1.15  # cube sizes within this ratio share one tree query
 TOLERANCE = 1e-9  # m
-SCALE_STEP = 0.1  # axis scales of the trees are rounded to this (few distinct trees)
+SCALE_RATIO = 1.4  # the trees' axis scales are whole powers of this (few distinct trees)
 
 
 @dataclass(frozen=True)
@@ -274,11 +274,14 @@ def _probes(
     return cand, cell_id, world[cand, cell_id], half
 
 
-def _cube_scale(reach: npt.NDArray[np.float64]) -> tuple[float, float, float]:
-    """Axis scales (x = 1) that make the median (P, 3) half extents equal, in steps of ``SCALE_STEP``."""
-    typical = np.maximum(np.median(reach, axis=0), TOLERANCE)
-    steps = np.maximum(np.round(typical[0] / typical[1:] / SCALE_STEP), 1) * SCALE_STEP
-    return (1.0, float(steps[0]), float(steps[1]))
+def _cube_scales(reach: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+    """(P, 2) y and z scales (x = 1) that make (P, 3) half extents about equal.
+
+    Scales are whole powers of ``SCALE_RATIO``, so that few distinct trees and queries
+    are needed.
+    """
+    ratio = reach[:, :1] / np.maximum(reach[:, 1:], TOLERANCE)
+    return SCALE_RATIO ** np.rint(np.log(ratio) / np.log(SCALE_RATIO))
 
 
 def gather(
@@ -332,15 +335,21 @@ def gather(
             [c * world[:, 0] + s * world[:, 1], c * world[:, 1] - s * world[:, 0], world[:, 2]], axis=1
         )
         reach = _rotate(np.abs(R_turned), half)[cand]  # (P, 3) half extents, turned frame
-        # Stretch y and z so the typical cell is a cube: its cube then hugs it on every axis.
-        scale = _cube_scale(reach)
-        turned *= np.asarray(scale)
-        radius = (reach * np.asarray(scale)).max(axis=1) * (1 + 1e-9) + TOLERANCE
+        # Stretch y and z so that each cell is about a cube: its cube then hugs it on every
+        # axis. Cells of one yaw bin, stretch and cube size are answered together.
+        stretch = _cube_scales(reach)  # (P, 2) y and z scales
+        scaled = reach.copy()
+        scaled[:, 1:] *= stretch
+        radius = scaled.max(axis=1) * (1 + 1e-9) + TOLERANCE
         size_bin = np.floor(np.log(radius / radius.min()) / np.log(RADIUS_BIN)).astype(np.int64)
-        groups = yaw_bin[cand] * (size_bin.max() + 1) + size_bin
-        for group in np.unique(groups):
-            chosen = np.flatnonzero(groups == group)
-            probes = cKDTree(turned[chosen])
+        levels = np.rint(np.log(stretch) / np.log(SCALE_RATIO)).astype(np.int64)
+        keys = np.stack([yaw_bin[cand], *levels.T, size_bin], axis=1)
+        _, groups = np.unique(keys, axis=0, return_inverse=True)
+        order = np.argsort(groups.reshape(-1), kind="stable")
+        bounds = np.flatnonzero(np.diff(groups.reshape(-1)[order])) + 1
+        for chosen in np.split(order, bounds):
+            scale = (1.0, float(stretch[chosen[0], 0]), float(stretch[chosen[0], 1]))
+            probes = cKDTree(turned[chosen] * np.asarray(scale))
             pairs = probes.sparse_distance_matrix(
                 index.tree(int(yaw_bin[cand[chosen[0]]]), scale), float(radius[chosen].max()), p=np.inf,
                 output_type="ndarray",
