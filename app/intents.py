@@ -71,6 +71,13 @@ class SetRanker(Intent):
 
 
 @dataclass(frozen=True)
+class SetPlanner(Intent):
+    """Plan the scene with another registry planner (edge pairs, the GPA flow or one GPA mode)."""
+
+    name: object
+
+
+@dataclass(frozen=True)
 class Replan(Intent):
     """Run the planner again with the sample size and seed as typed (costs off the defaults).
 

@@ -51,6 +51,7 @@ from app.panels.labeling import LabelingPanel
 from app.panels.scene import ScenePanel
 from app.panels.sim import SimPanel
 from app.permissions import Permission, Refused, TokenGate, check_labeler_name, refusal
+from app.planner_choice import PLANNER_OPTIONS
 from app.records import TRAIN_SAVE_BEST, TRAIN_SAVE_OPTIONS
 from app.services import Services
 from app.state import (
@@ -85,6 +86,7 @@ from app.view_model import LABEL_FILTERS, FilterState, candidate_colors
 from core.errors import GraspLabError
 from core.grasps import GraspSet
 from core.planners.adjust import TERM_UNITS
+from core.planners.gpa import candidate_kinds
 
 logger = logging.getLogger("grasplab.app")
 MAX_PENDING = 256  # intents queued per client; beyond this a flood is dropped
@@ -99,6 +101,7 @@ TITLES = {  # notification title of a failed intent
     i.OpenScene: "Could not open the scene",
     i.Replan: "Planner failed",
     i.SetRanker: "Could not rank",
+    i.SetPlanner: "Planner failed",
     i.SetColorBy: "Could not colour",
     i.JumpToKey: "Could not jump",
     i.Label: "Could not label",
@@ -447,7 +450,7 @@ class Session:
             return
         state.plan_generation += 1
         generation, name = state.plan_generation, state.scene_name
-        sample_size, seed, ranker = state.sample_size, state.seed, state.ranker
+        sample_size, seed, ranker, planner = state.sample_size, state.seed, state.ranker, state.planner
         self._planning = True
         self.inspection.progress(0.0)
 
@@ -457,7 +460,7 @@ class Session:
 
         def work() -> None:
             try:
-                grasps = self.services.rank(self.services.plan(name, sample_size, seed, progress=report), ranker)
+                grasps = self.services.rank(self.services.plan(name, sample_size, seed, progress=report, planner=planner), ranker)
             except Exception as exc:
                 failure = exc
                 self._later(lambda: self._plan_failed(generation, failure))
@@ -479,6 +482,7 @@ class Session:
         self._planning = False
         self.inspection.progress(None)
         key, self.state.pending_key = self.state.pending_key, None
+        self.state.picking_order = self.services.picking_order(name, grasps.planner)
         self._show_grasps(grasps, key)
         self._adjust()
 
@@ -527,6 +531,16 @@ class Session:
             filters.range_lo = max(lo, wanted.range_lo) if np.isfinite(wanted.range_lo) else lo
             filters.range_hi = min(hi, wanted.range_hi) if np.isfinite(wanted.range_hi) else hi
         state.filters = filters
+
+    def on_set_planner(self, intent: i.SetPlanner) -> None:
+        self.require(Permission.VIEW, "Planner")
+        planner = validate.choice(intent.name, PLANNER_OPTIONS, "Planner")
+        if self._planning:
+            self.inspection.render_planner(self.state, self.services.ranker_names())
+            self._notify("Planner busy", "A planner run is already in progress.", "yellow", 5.0)
+            return
+        self.state.planner = planner
+        self._plan()
 
     def on_set_ranker(self, intent: i.SetRanker) -> None:
         self.require(Permission.VIEW, "Rank")
@@ -1131,10 +1145,11 @@ class Session:
         mode, play = state.sim_mode, bool(intent.play)
         self.sim.running(key, mode)
         T_world_grasp, width = grasps.T_world_grasp[index].copy(), float(grasps.width[index])
+        kind = str(candidate_kinds(grasps)[index])  # GPA sets mix suction, three and two fingers
 
         def work() -> None:
             try:
-                outcome = self.services.simulate(scene, T_world_grasp, width, mode)
+                outcome = self.services.simulate(scene, T_world_grasp, width, mode, kind)
             except Exception as exc:
                 failure = exc
                 self._later(lambda: self._sim_finished(scene, key, mode, None, failure))

@@ -56,6 +56,8 @@ class ClientState:
     sample_size: int = 10_000
     seed: int = 0
     ranker: str = "heuristic"
+    planner: str = "edge_pairs"  # one of app.planner_choice.PLANNER_OPTIONS
+    picking_order: str = ""  # the Planner panel's picking-order text of the last plan (GPA)
     grasps: GraspSet | None = None  # the shown candidates, ranked
     grasps_scene: str | None = None  # the scene they belong to
     plan_generation: int = 0  # a plan that finishes for an older generation is dropped

@@ -10,6 +10,7 @@ from app import intents
 from app.colormap import UNLABELED, legend_gradient
 from app.config import PlannerBounds
 from app.markup import md_text
+from app.planner_choice import PLANNER_OPTIONS
 from app.state import (
     DENSITY_OPTIONS,
     MAX_TOP_N,
@@ -52,6 +53,8 @@ class InspectionGui:
     gui_key: viser.GuiTextHandle
     gui_jump: viser.GuiButtonHandle
     gui_frame_selection: viser.GuiButtonHandle
+    gui_planner: viser.GuiDropdownHandle
+    gui_picking_order: viser.GuiMarkdownHandle
 
 
 def number_text(value: float) -> str:
@@ -68,6 +71,10 @@ class InspectionPanel:
     ) -> None:
         gui = client.gui
         with gui.add_folder("Planner"):
+            gui_planner = gui.add_dropdown(
+                "Planner", PLANNER_OPTIONS, initial_value=state.planner,
+                hint="edge_pairs (seed 001), gpa: the decision flow, or one GPA mode on every object (seed 000)",
+            )
             with gui.add_form(None) as planner_form:
                 gui_sample = gui.add_text(
                     "Sample size", initial_value=str(state.sample_size),
@@ -79,6 +86,7 @@ class InspectionPanel:
             gui_ranker = gui.add_dropdown("Ranker", rankers, initial_value=state.ranker)
             gui_replan = gui.add_button("Re-plan", hint="Run the planner again with this sample size and seed")
             gui_progress = gui.add_progress_bar(0.0, visible=False)
+            gui_picking_order = gui.add_markdown("")
         with gui.add_folder("Colour"):
             gui_color_by = gui.add_dropdown("Colour by", ("score",), initial_value="score")
             gui_legend_image = gui.add_image(legend_gradient(), label=None)
@@ -113,7 +121,7 @@ class InspectionPanel:
             gui_sample, gui_seed, gui_ranker, gui_replan, gui_progress, gui_color_by, gui_legend_image,
             gui_legend_text, gui_top_n, gui_range_feature, gui_range, gui_range_lo, gui_range_hi, gui_density,
             gui_labels, gui_hide_prefiltered, gui_count, gui_order, gui_prev, gui_next, gui_key, gui_jump,
-            gui_frame_selection,
+            gui_frame_selection, gui_planner, gui_picking_order,
         )
 
         def replan() -> intents.Intent:
@@ -122,6 +130,7 @@ class InspectionPanel:
         on_submit(planner_form, dispatch, replan)
         on_press(gui_replan, dispatch, replan)
         on_value(gui_ranker, dispatch, lambda v: intents.SetRanker(v))
+        on_value(gui_planner, dispatch, lambda v: intents.SetPlanner(v))
         on_value(gui_color_by, dispatch, lambda v: intents.SetColorBy(v))
         on_value(gui_top_n, dispatch, lambda v: intents.SetTopN(v))
         on_submit(top_form, dispatch, lambda: intents.SetTopN(gui_top_n.value, submitted=True))
@@ -143,6 +152,8 @@ class InspectionPanel:
         show(self.gui.gui_sample, str(state.sample_size))
         show(self.gui.gui_seed, str(state.seed))
         show_options(self.gui.gui_ranker, rankers, state.ranker)
+        show(self.gui.gui_planner, state.planner)
+        self.gui.gui_picking_order.content = state.picking_order
 
     def render_options(self, state: ClientState, range_bounds: tuple[float, float]) -> None:
         """Colour-by and range options of the shown candidates, and the range slider's extent."""

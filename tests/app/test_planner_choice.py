@@ -65,3 +65,63 @@ def test_drawable_repeats_the_last_contact_in_empty_slots() -> None:
     out = drawable(grasps).contacts_world
     np.testing.assert_array_equal(out[0], [[1, 2, 3]] * 3)
     np.testing.assert_array_equal(out[1], [[0, 0, 0], [1, 1, 1], [1, 1, 1]])
+
+
+def test_the_cup_runs_in_sim_from_the_browser_services(services) -> None:
+    from sim.hands import SUCTION_ROBOT_URDF
+
+    grasps = services.plan("packed_001", 1000, 0, planner="suction")
+    best = int(np.argmax(np.where(grasps.prefilter == 0, grasps.scores, -np.inf)))
+    outcome = services.simulate("packed_001", grasps.T_world_grasp[best], float(grasps.width[best]), "floating",
+                                "suction")
+    assert outcome.trace is not None and outcome.trace.robot_urdf == SUCTION_ROBOT_URDF
+    assert outcome.reason in ("success", "empty", "slipped", "collision", "wrong_object"), outcome.reason
+    with pytest.raises(ValueError, match="floating only"):
+        services.simulate("packed_001", grasps.T_world_grasp[best], 0.02, "arm", "suction")
+
+
+def test_the_planner_panel_plans_gpa_and_shows_the_picking_order(tmp_path) -> None:
+    """A real server and a bare websocket client: the Planner dropdown, the order, colour-by a GPA metric."""
+    import contextlib
+    import time
+
+    from app.config import PlannerDefaults
+    from app.scene_view import ViewStyle
+    from app.server import GraspLabApp
+    from tests.app.browser import free_port
+    from tests.app.raw_client import RawViserClient, run_async
+
+    config = ServeConfig(scene="packed_001", port=free_port(), db=tmp_path / "labels.sqlite",
+                         style=ViewStyle(max_points=3000), planner=PlannerDefaults(sample_size=100))
+    app = GraspLabApp(config)
+
+    async def wait_until(client, predicate, timeout: float = 90.0) -> None:
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if predicate():
+                return
+            await client.collect(0.2)
+        raise AssertionError("condition not reached in time")
+
+    async def run() -> None:
+        async with contextlib.AsyncExitStack() as stack:
+            client = await stack.enter_async_context(RawViserClient(f"http://127.0.0.1:{app.port}"))
+            await wait_until(client, lambda: len(app.sessions) == 1)
+            session = next(iter(app.sessions.values()))
+            await wait_until(client, lambda: session.state.grasps is not None and "Planner" in client.components)
+            await client.update("Planner", "gpa")
+            await wait_until(client, lambda: session.state.grasps.planner == "gpa")
+            await wait_until(client, lambda: any(c.startswith("**Picking order**") for c in client.contents.values()))
+            order = next(c for c in client.contents.values() if c.startswith("**Picking order**"))
+            assert "1. object " in order and "→" in order
+            await client.update("Colour by", "d_cog")
+            await wait_until(client, lambda: session.state.color_by == "d_cog")
+            n = len(client.notifications)
+            await client.update("Planner", "nope")  # not offered: refused, state kept
+            await wait_until(client, lambda: len(client.notifications) > n)
+            assert session.state.planner == "gpa"
+
+    try:
+        run_async(run)
+    finally:
+        app.close()
