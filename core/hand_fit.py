@@ -5,7 +5,9 @@ For each candidate (a top-down pose at the contacts' midpoint):
 1. **Depth.** The grasp origin (the TCP) goes ``depth`` further along the approach.
    Allowed depths keep both contacts on the finger pads (``pad_margin`` inside their
    ends) and the fingertips ``table_margin`` above the table; ``depth_levels``
-   depths from the deepest allowed to the shallowest are tried, deepest first.
+   depths from the deepest allowed to the shallowest are tried, deepest first. When
+   the contacts' heights differ by more than a pad, the fingers go as deep as keeps
+   the higher contact on the pad (the fingers close on the faces below it).
 2. **Opening.** At each depth, per finger: the nearest cloud point outside the
    contact, in the finger's path (its x extent, from the palm's underside to the
    fingertip); the opening is the widest the hand allows that keeps

@@ -46,8 +46,18 @@ def test_plan_returns_a_consistent_grasp_set(cluttered_plan, cluttered: Scene, s
     expected = grasps.contacts_world.mean(axis=1) + depth[:, None] * grasps.T_world_grasp[:, :3, 2]
     np.testing.assert_allclose(grasps.T_world_grasp[:, :3, 3], expected, atol=1e-6)
     # Fingertips above the table, contacts on the pads.
+    sweep = small_sample_config.sweep
     tips = grasps.T_world_grasp[:, 2, 3] - hand.tip_offset
-    assert np.all(tips >= cluttered.table_z + small_sample_config.sweep.table_margin - 1e-6)
+    assert np.all(tips >= cluttered.table_z + sweep.table_margin - 1e-6)
+    local = np.einsum("nji,nkj->nki", grasps.T_world_grasp[:, :3, :3],
+                      grasps.contacts_world - grasps.T_world_grasp[:, None, :3, 3])  # contacts in the TCP frames
+    pad_lo, pad_hi = hand.tip_offset - hand.pad_length + sweep.pad_margin, hand.tip_offset - sweep.pad_margin
+    higher = local[..., 2].min(axis=1)  # grasp z points down: the higher contact has the smaller z
+    assert np.all((higher >= pad_lo - 1e-6) & (higher <= pad_hi + 1e-6))  # always on the pad
+    # Both contacts on the pads whenever their height difference fits on a pad.
+    fits = np.ptp(local[..., 2], axis=1) <= pad_hi - pad_lo
+    assert fits.sum() > len(grasps) // 4
+    assert np.all(local[fits, :, 2] <= pad_hi + 1e-6) and np.all(local[fits, :, 2] >= pad_lo - 1e-6)
     np.testing.assert_allclose(grasps.scores, grasps.quality)
 
 
