@@ -193,22 +193,27 @@ def fit_hand(
     px, py, pz = hand.palm_size
     palm_top = palm_bottom - pz - config.pregrasp_distance
     ay = np.abs(y)
-    in_finger_x = np.abs(x) <= 0.5 * hand.finger_width
     in_palm_xy = (np.abs(x) <= 0.5 * px) & (ay <= 0.5 * py)
-    side_plus = y > 0
-    beyond = ay >= half_min[cand]
+    # Points in a finger's path (across its width, beyond the narrowest opening), one slot
+    # per candidate and side (2 n + 1 for +y, 2 n for -y), and the points under the palm.
+    path = np.flatnonzero((np.abs(x) <= 0.5 * hand.finger_width) & (ay >= half_min[cand]) & (y != 0))
+    path_slot = 2 * cand[path] + (y[path] > 0)
+    path_cand, path_ay, path_z = cand[path], ay[path], z_base[path]
+    palm_rows = np.flatnonzero(in_palm_xy)
+    palm_cand, palm_z = cand[palm_rows], z_base[palm_rows]
     half_open = np.empty((levels, n))
     nearest = np.empty((levels, 2, n))
     fits = np.empty((levels, n), dtype=bool)
     for k in range(levels):
-        z = z_base - depths[k][cand]
-        in_path = in_finger_x & beyond & (z >= finger_top) & (z <= hand.tip_offset)
-        nearest[k, 0] = _segment_min(ay, cand, in_path & ~side_plus & (y < 0), n)
-        nearest[k, 1] = _segment_min(ay, cand, in_path & side_plus, n)
+        z = path_z - depths[k][path_cand]
+        hit = (z >= finger_top) & (z <= hand.tip_offset)
+        slots = np.full(2 * n, np.inf)
+        np.minimum.at(slots, path_slot[hit], path_ay[hit])
+        nearest[k] = slots.reshape(n, 2).T  # row 0: the -y finger (contact 1), row 1: +y
         free = nearest[k].min(axis=0) - hand.finger_thickness - config.finger_clearance
         half_open[k] = np.minimum(half_max, free)
-        palm_hit = in_palm_xy & (z >= palm_top) & (z <= palm_bottom)
-        palm_blocked = np.bincount(cand[palm_hit], minlength=n) > 0
+        z = palm_z - depths[k][palm_cand]
+        palm_blocked = np.bincount(palm_cand[(z >= palm_top) & (z <= palm_bottom)], minlength=n) > 0
         fits[k] = (half_open[k] >= half_min - TINY) & ~palm_blocked
 
     chosen = np.where(fits.any(axis=0), np.argmax(fits, axis=0), 0)
@@ -228,8 +233,9 @@ def fit_hand(
 
     cap = config.margin_cap
     margin = np.minimum(nearest[chosen, :, rows] - (half[:, None] + hand.finger_thickness), cap)
-    under_palm = in_palm_xy & (tcp[2] >= palm_top)
-    palm_margin = np.minimum(_segment_min(tcp[2] - palm_bottom, cand, under_palm, n), cap)
+    gap = tcp[2, palm_rows] - palm_bottom
+    under_palm = tcp[2, palm_rows] >= palm_top
+    palm_margin = np.minimum(_segment_min(gap, palm_cand, under_palm, n), cap)
     return HandFit(
         T_world_grasp=T,
         opening=opening,

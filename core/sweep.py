@@ -343,10 +343,12 @@ def gather(
         radius = scaled.max(axis=1) * (1 + 1e-9) + TOLERANCE
         size_bin = np.floor(np.log(radius / radius.min()) / np.log(RADIUS_BIN)).astype(np.int64)
         levels = np.rint(np.log(stretch) / np.log(SCALE_RATIO)).astype(np.int64)
-        keys = np.stack([yaw_bin[cand], *levels.T, size_bin], axis=1)
-        _, groups = np.unique(keys, axis=0, return_inverse=True)
-        order = np.argsort(groups.reshape(-1), kind="stable")
-        bounds = np.flatnonzero(np.diff(groups.reshape(-1)[order])) + 1
+        levels -= levels.min(axis=0)
+        key = yaw_bin[cand]  # one integer per (yaw bin, y stretch, z stretch, cube size)
+        for part in (levels[:, 0], levels[:, 1], size_bin):
+            key = key * (int(part.max()) + 1) + part
+        order = np.argsort(key)
+        bounds = np.flatnonzero(np.diff(key[order])) + 1
         for chosen in np.split(order, bounds):
             scale = (1.0, float(stretch[chosen[0], 0]), float(stretch[chosen[0], 1]))
             probes = cKDTree(turned[chosen] * np.asarray(scale))
