@@ -22,6 +22,7 @@ logger = logging.getLogger("grasplab.app")
 REPLAY_ROOT = "/replay"
 ROBOT_ROOT = f"{REPLAY_ROOT}/robot"
 PYBULLET_DATA_PREFIX = "pybullet_data:"
+PROJECT_PREFIX = "grasplab:"  # robot references to the project's URDFs (sim.hands)
 HULL_PREFIX = "hull:"
 HULL_COLOR = (200, 160, 90)
 
@@ -42,6 +43,10 @@ def robot_urdf(reference: str):
 
     if reference == ARM_ROBOT_URDF:
         path = _pybullet_data() / reference.removeprefix(PYBULLET_DATA_PREFIX)
+    elif reference.startswith(PROJECT_PREFIX):  # the suction cup or the three-finger hand (issue 14)
+        from sim.hands import resolve_robot_urdf
+
+        path = resolve_robot_urdf(reference)
     else:  # the hand alone, cut from panda.urdf by the simulator
         from sim.robot import hand_urdf_path
 
@@ -68,7 +73,10 @@ def object_mesh(urdf: str, scale: float) -> trimesh.Trimesh:
 
 
 def robot_configuration(trace: SimTrace, frame: int, n_actuated: int) -> np.ndarray:
-    """The actuated joint values of a frame: arm joints (if any) then the finger."""
+    """The actuated joint values of a frame: arm joints (if any) then the finger; the project's
+    three-finger hand repeats its (proximal, distal) pair on each of its three fingers."""
+    if trace.robot_urdf.startswith(PROJECT_PREFIX):
+        return np.tile(trace.fingers[frame], 3)[:n_actuated] if n_actuated else np.zeros(0)
     fingers = trace.fingers[frame, :1]
     if n_actuated == 1:
         return fingers

@@ -125,3 +125,26 @@ def test_the_planner_panel_plans_gpa_and_shows_the_picking_order(tmp_path) -> No
         run_async(run)
     finally:
         app.close()
+
+
+def test_the_project_hands_replay_from_their_traces() -> None:
+    from app.replay import robot_configuration, robot_urdf
+    from core.planners import get_planner
+    from sim.bullet import stdout_to_stderr
+    from sim.execute_kinds import simulate_candidate
+    from sim.hands import SUCTION_ROBOT_URDF, THREE_FINGER_ROBOT_URDF
+    from sim.scenegen import SceneGenConfig, generate_scene
+
+    cup, hand = robot_urdf(SUCTION_ROBOT_URDF), robot_urdf(THREE_FINGER_ROBOT_URDF)
+    assert len(cup.actuated_joint_names) == 0
+    assert hand.actuated_joint_names == [f"finger{i}_{p}_joint" for i in range(3) for p in ("proximal", "distal")]
+    with stdout_to_stderr():
+        scene = generate_scene(SceneGenConfig(kind="single"), seed=0, index=0)
+        cup_point = get_planner("suction").plan(scene).T_world_grasp[0]  # a top-down frame over the object
+        T = np.diag([1.0, -1.0, -1.0, 1.0])
+        T[:3, 3] = cup_point[:3, 3] - [0.0, 0.0, 0.02]
+        outcome = simulate_candidate(scene, "three_finger", T, 0.07)  # held or not, the trace is recorded
+    trace = outcome.trace
+    assert trace.robot_urdf == THREE_FINGER_ROBOT_URDF
+    last = trace.n_frames - 1
+    np.testing.assert_array_equal(robot_configuration(trace, last, 6), np.tile(trace.fingers[last], 3))
