@@ -32,6 +32,7 @@ from app.adjust_view import (
     best_keys,
     colour_set,
 )
+from app.centre_point_view import centre_point_parts
 from app.config import ServeConfig
 from app.events import (
     Event,
@@ -45,6 +46,7 @@ from app.events import (
 from app.intents import Intent
 from app.panels.adjust import AdjustPanel
 from app.panels.candidates import CandidatesLayer
+from app.panels.centre_point import CentrePointOverlay
 from app.panels.inspection import InspectionPanel
 from app.panels.inspector import InspectorPanel
 from app.panels.labeling import LabelingPanel
@@ -151,6 +153,7 @@ class Session:
         self.inspector = InspectorPanel(client)
         self.sim = SimPanel(client, self.dispatch)
         self.adjust = AdjustPanel(client, self.dispatch)
+        self.centre_point = CentrePointOverlay(client)
         self._adjust_generation = 0
         self.labeling.bind_hotkeys()
         self._worker = threading.Thread(target=self._run, name=f"grasplab-session-{client.client_id}", daemon=True)
@@ -483,6 +486,7 @@ class Session:
         self.inspection.progress(None)
         key, self.state.pending_key = self.state.pending_key, None
         self.state.picking_order = self.services.picking_order(name, grasps.planner)
+        self.centre_point.clear()
         self._show_grasps(grasps, key)
         self._adjust()
 
@@ -675,6 +679,7 @@ class Session:
             self.services.label_sources(name, key), view.breakdown, view.pair_image,
         )
         self._show_adjustment(key)
+        self.centre_point.show(centre_point_parts(grasps, index))
         self.client.flush()
         self._save_resume()
         if share:
