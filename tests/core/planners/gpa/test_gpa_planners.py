@@ -190,3 +190,19 @@ def test_metric_registry_names_every_column_with_a_unit() -> None:
     d_cog = registry[METRIC_NAMES.index("d_cog")]
     assert d_cog.rating(0.002) == "green" and d_cog.rating(0.05) == "red"
     assert get_planner("gpa").metrics() == registry
+
+
+def test_gpa_runs_on_every_shipped_scene_deterministically() -> None:
+    from core.scene_io import load_scene, shipped_scene_names, static_scenes_dir
+
+    planner = get_planner("gpa")
+    for name in shipped_scene_names():
+        scene = load_scene(static_scenes_dir() / name)
+        result = planner.plan_with_report(scene)
+        assert result.source == "segmentation" and result.objects, name
+        assert all(report.why for report in result.objects), name  # every object says why
+        kinds = set(candidate_kinds(result.grasps))
+        assert kinds <= {"suction", "three_finger", "two_finger"}, name
+        if name.startswith("pile"):  # open3d's RANSAC once gave other planes from run to run here
+            again = planner.plan(scene)
+            assert list(again.keys) == list(result.grasps.keys), name
