@@ -11,7 +11,9 @@ from core.scene import Scene
 
 
 class EdgePairPlanner:
-    """Seed 001's edge-point contact pairs with the 42 features (two fingers).
+    """Seed 001's edge-point contact pairs with the 42 features (two fingers), each fitted to the
+    Panda hand (``core.hand_fit``: depth, opening = ``width``, swept-volume check) with the
+    clearance extension features after the 42.
 
     Args:
         config: a ``core.planners.edge_pairs.PlannerConfig``; None = the seed's figures.
