@@ -52,3 +52,14 @@ def test_plan_unknown_planner_is_one_line(two_objects: Path) -> None:
     done = _run("plan", str(two_objects), "--planner", "nope")
     assert done.returncode != 0 and done.stdout == ""
     assert "--planner" in done.stderr and "gpa" in done.stderr and "Traceback" not in done.stderr
+
+
+@pytest.mark.parametrize("planner", ["gpa", "suction", "three_finger", "cluster", "bbox"])
+def test_each_planner_runs_from_the_cli_on_a_shipped_pile(planner: str) -> None:
+    done = _run("plan", "pile_001", "--planner", planner, "--top", "0")
+    assert done.returncode == 0, done.stderr
+    plan = json.loads(done.stdout)  # stdout is the JSON only
+    assert plan["scene"] == "pile_001" and plan["planner"] == planner
+    assert all(g["kind"] in ("suction", "three_finger", "two_finger") for g in plan["grasps"])
+    objects = [line for line in done.stderr.splitlines() if line.startswith("object ")]
+    assert objects and all("kept" in line or "not planned" in line for line in objects)
