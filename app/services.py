@@ -469,7 +469,8 @@ class Services:
         key = str(grasps.keys[index])
         explanation, image = self._explanation(name, grasps, key)
         model = self._model(ranker)
-        breakdown = breakdown_of(ranker, model, grasps.features[index], grasps.feature_names)
+        # The heuristic and the models score the 42 edge-pair features; other planners' sets have none.
+        breakdown = breakdown_of(ranker, model, grasps.features[index], grasps.feature_names) if uses_edge_pairs(grasps.planner) else None
         return InspectorView(explanation, breakdown, image)
 
     def figures(self, name: str, grasps: GraspSet, key: str) -> list:

@@ -115,3 +115,32 @@ def test_selecting_a_centre_point_candidate_draws_its_plane(app: GraspLabApp) ->
             await wait_until(lambda: not session.centre_point._nodes)
 
     run_async(run)
+
+
+def test_the_planner_panel_plans_centre_points_and_a_selection_draws_them(app: GraspLabApp) -> None:
+    url = f"http://127.0.0.1:{app.port}"
+
+    async def run() -> None:
+        async with contextlib.AsyncExitStack() as stack:
+            client = await stack.enter_async_context(RawViserClient(url))
+
+            async def wait_until(predicate, timeout: float = 120.0) -> None:
+                deadline = time.monotonic() + timeout
+                while time.monotonic() < deadline:
+                    if predicate():
+                        return
+                    await client.collect(0.2)
+                raise AssertionError("condition not reached in time")
+
+            await wait_until(lambda: len(app.sessions) == 1)
+            session = next(iter(app.sessions.values()))
+            await wait_until(lambda: session.state.grasps is not None and "Planner" in client.components)
+            await client.update("Planner", "centre_point")
+            await wait_until(lambda: session.state.grasps is not None and session.state.grasps.planner == "centre_point")
+            key = str(session.state.grasps.keys[session.state.grasps.order()[0]])
+            await client.update("Key", key)
+            await client.update("Jump to key", True)
+            await wait_until(lambda: len(session.centre_point._nodes) >= 3)
+            assert "/centre_point/plane" in {node.name for node in session.centre_point._nodes}
+
+    run_async(run)
