@@ -83,6 +83,7 @@ from app.state import (
     resume_view,
     selected_key,
     step_target,
+    suggested_target,
 )
 from app.view_model import LABEL_FILTERS, FilterState, candidate_colors
 from core.errors import GraspLabError
@@ -718,7 +719,8 @@ class Session:
         store_name = self.services.ensure_registered(scene, grasps)
         self.services.store.label(store_name, key, value, self.state.labeler, "human", session=self.session_id)  # type: ignore[arg-type]
         logger.info("label: %s %s = %d by %s", store_name, key, value, self.state.labeler)
-        self._after_write(store_name, (key,), advance=self.state.advance == "next unlabeled")
+        self.services.live.note_labels()
+        self._after_write(store_name, (key,), advance=self.state.advance != "stay")
 
     def on_clear_label(self, intent: i.ClearLabel) -> None:
         self.require(Permission.LABEL, "Clear")
@@ -763,7 +765,10 @@ class Session:
         self.hub.publish(LabelsChanged(self.client_id, store_name))
         self._labels_changed(store_name, keys)
         if advance:
-            target = next_unlabeled_target(self.state)
+            if self.state.advance == "suggested":
+                target = suggested_target(self.state, self.services.live_scores(self.state.grasps))
+            else:
+                target = next_unlabeled_target(self.state)
             if target is not None:
                 self._select(target)
                 return

@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import numpy.typing as npt
+
 from app.adjust_view import ADJUST_MODES, ADJUST_VIEWS, AdjustedRun, term_options
 from app.colormap import UNLABELED
 from app.permissions import Access
@@ -26,7 +27,7 @@ from core.scene import Scene
 ORDER_MODES = ("score", "quality")  # both walk the shown candidates, best first
 DENSITY_OPTIONS = ("300", "1,000", "3,000", "all")  # glyphs drawn: the best by score, and every labeled one
 DEFAULT_DENSITY = "300"
-ADVANCE_MODES = ("next unlabeled", "stay")
+ADVANCE_MODES = ("next unlabeled", "suggested", "stay")  # suggested: core.ranking.active (issue 11 §4)
 FILL_MODES = ("far", "linear", "none")
 SIM_MODES = ("arm", "floating")
 SPEEDS = ("0.25x", "0.5x", "1x", "2x")
@@ -155,6 +156,26 @@ def rank_order(state: ClientState) -> npt.NDArray[np.intp]:
     if len(state.ranked) != len(state.grasps):
         state.ranked = state.grasps.order()
     return state.ranked
+
+
+def suggested_target(state: ClientState, scores: npt.NDArray[np.float64] | None = None) -> int | None:
+    """The candidate to label next by "suggested": among the ranker's top 10 unlabeled shown,
+    prefilter-OK candidates, the closest call (:func:`core.ranking.active.suggest_next`).
+
+    Args:
+        state: the client's state.
+        scores: (N,) the live ranker's scores of the shown candidates; None uses the
+            session's own ranking (``grasps.scores``).
+    """
+    from core.grasps import Prefilter
+    from core.ranking.active import suggest_next
+
+    if state.grasps is None or len(state.grasps) == 0:
+        return None
+    grasps = state.grasps
+    mask = state.mask if len(state.mask) == len(grasps) else np.ones(len(grasps), dtype=bool)
+    eligible = mask & (np.asarray(grasps.prefilter) == Prefilter.OK)
+    return suggest_next(grasps.scores if scores is None else scores, state.labels != UNLABELED, eligible)
 
 
 def walk_order(state: ClientState) -> npt.NDArray[np.intp]:
