@@ -642,14 +642,20 @@ class Session:
     def on_step(self, intent: i.Step) -> None:
         self.require(Permission.VIEW, "Select")
         target = step_target(self.state, 1 if intent.direction > 0 else -1)
-        if target is not None:
-            self._select(target)
+        if target is None:
+            self._notify("Nothing to select", nothing_shown_reason(self.state), None, 4.0)
+            return
+        self._select(target)
 
     def on_next_unlabeled(self, intent: i.NextUnlabeled) -> None:
         self.require(Permission.VIEW, "Select")
         target = next_unlabeled_target(self.state)
-        if target is not None:
-            self._select(target)
+        if target is None:
+            shown = int(self.state.mask.sum())
+            reason = f"All {shown:,} shown candidates are labeled." if shown else nothing_shown_reason(self.state)
+            self._notify("Nothing to select", reason, None, 4.0)
+            return
+        self._select(target)
 
     def on_select_index(self, intent: i.SelectIndex) -> None:
         self.require(Permission.VIEW, "Select")
@@ -704,7 +710,7 @@ class Session:
     def _selected_target(self) -> tuple[str, str, GraspSet] | None:
         state = self.state
         key = selected_key(state)
-        if key is None or state.grasps_scene is None or state.grasps is None:
+        if key is None or state.grasps_scene is None or state.grasps is None or not state.mask.any():
             self._notify("Nothing selected", nothing_shown_reason(state), None, 4.0)
             return None
         return state.grasps_scene, key, state.grasps

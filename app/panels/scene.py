@@ -103,7 +103,6 @@ class ScenePanel:
         with self.client.atomic():
             camera.position = position
             camera.look_at = target
-            camera.up_direction = (0.0, 0.0, 1.0)
         self.client.flush()
 
     def show_scene(

@@ -58,6 +58,7 @@ def test_loads_candidates_and_next_selects_the_best(page, server, ranked_keys) -
     click(page, "Next")
     page.get_by_text(ranked_keys[0]).first.wait_for(timeout=LOAD_TIMEOUT_MS)
     wait_for_input_value(page, ranked_keys[0])
+    page.locator("summary", has_text="distance").first.click(timeout=LOAD_TIMEOUT_MS)  # groups start closed
     page.get_by_text("dist_3d_euclidean").first.wait_for(timeout=LOAD_TIMEOUT_MS)
     click(page, "Next")
     wait_for_input_value(page, ranked_keys[1])
