@@ -11,7 +11,9 @@ Suction (seed 000 §3.3 in simulation): the cup approaches until it touches. The
 holds only when (1) the approach is within ``seal_angle`` of the face normal, (2)
 the face under the cup is flat within ``flatness`` and (3) the whole cup disc lies on
 one object's face: nine rays along the approach through the cup disc (centre and
-eight on the rim) must all hit the target, with normals and hit depths in tolerance.
+eight on the rim) must all hit the target, their mean normal within the angle (the
+lip conforms to the facets of a collision mesh) and their hit depths within the
+flatness.
 Then a fixed constraint models the vacuum, its force bounded by
 ``vacuum_pressure x cup area``; a constraint loaded to its limit for
 ``break_steps`` steps breaks the seal (the object drops: ``slipped``). No seal is
@@ -204,8 +206,8 @@ def seal_check(world: World, T_world_grasp: np.ndarray, target_body: int | None,
     """"" when the cup would seal at the grasp pose, else which condition breaks.
 
     Rays along the approach through the cup disc (centre + ``SEAL_RAYS_RIM`` on the rim)
-    must all hit ``target_body``, with normals within ``seal_angle`` of the approach's
-    reverse and hit depths within ``flatness`` of each other.
+    must all hit ``target_body``, with their mean normal within ``seal_angle`` of the
+    approach's reverse and hit depths within ``flatness`` of each other.
     """
     angles = np.linspace(0.0, 2 * np.pi, SEAL_RAYS_RIM, endpoint=False)
     rim = config.rim_share * config.cup_radius
@@ -219,8 +221,11 @@ def seal_check(world: World, T_world_grasp: np.ndarray, target_body: int | None,
             or len(set(bodies)) != 1:
         return "cup disc not on one face"
     normals = np.array([h[4] for h in hits])
+    mean_normal = normals.sum(axis=0) / max(float(np.linalg.norm(normals.sum(axis=0))), 1e-12)
     approach = R[:, 2]
-    angle = float(np.degrees(np.arccos(np.clip(-(normals @ approach), -1.0, 1.0))).max())
+    # the cup's lip conforms to the face: the approach is judged against the mean normal under
+    # the disc (a collision mesh's facets tilt from ray to ray); the depth spread checks flatness
+    angle = float(np.degrees(np.arccos(np.clip(-(mean_normal @ approach), -1.0, 1.0))))
     if angle > config.seal_angle:
         return f"approach {angle:.0f} deg off the face normal (limit {config.seal_angle:g})"
     depths = np.array([h[2] for h in hits]) * 2 * RAY_REACH

@@ -22,8 +22,8 @@ class Candidate:
         key: stable id (``<prefix>:<object>:<geometry in mm>``).
         mode: one of ``metrics.MODES``.
         T_world_grasp: (4, 4) FORMATS.md grasp frame of the mode.
-        width: opening at the contacts, m (suction: the cup diameter; three fingers: the
-            contact circle's diameter).
+        width: the finger opening, m (two fingers: the walls' distance plus a margin a side;
+            suction: the cup diameter; three fingers: the contact circle's diameter).
         contacts: (k, 3) contact points, m (k = 1, 2 or 3).
         quality: the mode's quality in [0, 1].
         metrics: metric values by name (``metrics.METRIC_NAMES``).

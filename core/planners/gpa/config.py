@@ -203,6 +203,9 @@ class TwoFingerConfig:
         max_parallel_angle: quasi-parallel walls, deg (§3.5: 0-15 and 165-180).
         bbox_depth_factor: ``lower_z = upper_z - factor (max upper_z - CoG_z)`` (§3.6: 1.8).
         min_grip_height: a contact at least this far above the table, m (ours).
+        opening_margin: the fingers open this much wider than the walls a side, m (ours:
+            the walls come from the visible points; an opening of exactly the walls'
+            distance lands the fingertips on the object's top edges).
     """
 
     wall_height: float = 0.015
@@ -212,11 +215,12 @@ class TwoFingerConfig:
     max_parallel_angle: float = 15.0
     bbox_depth_factor: float = 1.8
     min_grip_height: float = 0.012
+    opening_margin: float = 0.008
 
     def __post_init__(self) -> None:
         _check(self, positive=("wall_height", "join_distance", "simplify", "max_parallel_angle",
                                "bbox_depth_factor"), unit=("alpha_ratio",),
-               non_negative=("min_grip_height",))
+               non_negative=("min_grip_height", "opening_margin"))
 
 
 @dataclass(frozen=True)

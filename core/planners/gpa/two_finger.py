@@ -222,7 +222,7 @@ def _grip(
         key=f"{prefix}:{obj.id}:{mm(centre)}:{round(float(np.degrees(np.arctan2(y[1], y[0]))) % 180)}",
         mode=mode,
         T_world_grasp=T,
-        width=width,
+        width=min(width + 2.0 * config.opening_margin, gripper.max_width),  # the finger opening
         contacts=contacts,
         quality=float(quality),
         metrics={"d_cog": d_cog, "grip_depth": depth, "wall_angle": angle, "approach_tilt": 0.0},

@@ -91,7 +91,10 @@ def test_cuboid_bbox_walls_are_its_faces(cuboid_scene) -> None:
     on_x_faces = np.abs(np.abs(contacts[..., 0]) - half[0]) < 0.003
     on_y_faces = np.abs(np.abs(contacts[..., 1]) - half[1]) < 0.003
     assert np.all(on_x_faces | on_y_faces)
-    np.testing.assert_allclose(np.sort(np.unique(np.round(grasps.width, 2))), [0.04, 0.06], atol=0.004)
+    distance = np.linalg.norm(grasps.contacts_world[:, 0] - grasps.contacts_world[:, 1], axis=1)
+    np.testing.assert_allclose(np.sort(np.unique(np.round(distance, 2))), [0.04, 0.06], atol=0.004)
+    margin, max_width = GPAConfig().two_finger_planner.opening_margin, GPAConfig().two_finger.max_width
+    np.testing.assert_allclose(grasps.width, np.minimum(distance + 2 * margin, max_width))  # the opening
     np.testing.assert_allclose(grasps.T_world_grasp[:, 2, 3], obj.centroid[2], atol=1e-9)  # grip at CoG_z
 
 
@@ -102,7 +105,8 @@ def test_cluster_pairs_opposite_faces_of_the_cuboid(cuboid_scene) -> None:
     assert np.all(np.abs(closing[:, 2]) < 1e-9)  # horizontal closing
     wall_angle = grasps.features[:, METRIC_NAMES.index("wall_angle")]
     assert np.all(wall_angle <= 15.0)
-    assert np.all(np.abs(grasps.width - 0.04) < 0.005) or np.any(np.abs(grasps.width - 0.06) < 0.005)
+    distance = np.linalg.norm(grasps.contacts_world[:, 0] - grasps.contacts_world[:, 1], axis=1)
+    assert np.all(np.abs(distance - 0.04) < 0.005) or np.any(np.abs(distance - 0.06) < 0.005)
 
 
 def test_decision_takes_three_fingers_for_the_ball_and_suction_for_the_box(box_scene, ball_scene) -> None:
