@@ -20,6 +20,7 @@ NO_VIEWER = ("cache", "config", "events", "intents", "markup", "permissions", "r
 WRITE_OR_COST = {  # the intents that need more than VIEW (issue 12 §2)
     intents.Replan, intents.Label, intents.ClearLabel, intents.Undo, intents.Redo, intents.Prelabel,
     intents.Train, intents.RunSim, intents.SetPresent,
+    intents.SetAdjustView,  # the hand camera view runs the adjustment in a sim worker (seed 004): SIM
 }
 
 
