@@ -37,6 +37,7 @@ WRITE_ACTIONS = (
     ("update", "Train", True),
     ("update", "Run in sim", True), ("trigger", "Run in sim", None),
     ("update", "Present to others", True),
+    ("update", "Adjust on", "hand camera"),  # the hand camera runs in a sim worker (seed 004)
 )
 
 
@@ -112,12 +113,14 @@ def test_every_write_intent_is_refused_read_only_and_allowed_unlocked(app: Grasp
             await wait_until(eve, lambda: eve_session.state.selected is not None)
             for kind, label, value in WRITE_ACTIONS:
                 await send_action(eve, kind, label, value)
-            await wait_until(eve, lambda: sum("refused" in body for _, body in eve.notifications) >= 13)
+            await wait_until(eve, lambda: sum("refused" in body for _, body in eve.notifications) >= 14)
             await eve.collect(2.0)
             assert store_rows(db) == (0, [])  # no label, no registration, no resume: nothing written
             assert app.hub.presenter is None
             assert app.services._plans.get(plan_key) is None  # no planner run off the defaults
-            assert app.services._backend is None  # no simulation started
+            assert app.services._backend is None  # no simulation started (nor a hand camera view)
+            assert eve_session.state.adjust_view == "scene cloud"
+            assert any(body.startswith("Adjust on the hand camera refused") for _, body in eve.notifications)
             assert not (db.parent / "labels.model.json").exists()
 
             ada, ada_session = await connect(app, url, stack)  # the positive control
@@ -172,6 +175,57 @@ def test_values_outside_the_offer_are_refused_and_state_kept(app: GraspLabApp, t
             assert client.values[client.components["Sample size"]] == str(SAMPLE)
 
     run_async(run)
+
+
+def test_with_per_labeler_tokens_nobody_labels_or_undoes_under_another_name(tmp_path: Path) -> None:
+    config = ServeConfig(
+        scene=SCENE, port=free_port(), db=tmp_path / "labels.sqlite", style=ViewStyle(max_points=3000),
+        planner=PlannerDefaults(sample_size=SAMPLE), bounds=PlannerBounds(max_sample_size=400),
+        labelers={"ann": "a-token", "bob": "b-token"},  # serve --labelers FILE
+    )
+    app = GraspLabApp(config)
+    url = f"http://127.0.0.1:{app.port}"
+
+    async def sign_in_with(client: RawViserClient, name: str, token: str) -> None:
+        await client.update("Your name", name)
+        await client.update("Labeling token", token)
+        await client.update("Start labeling", True)
+
+    def events() -> list[tuple[str, str, int | None]]:
+        with LabelStore(config.db, create=False) as store:
+            return [(e.labeler, e.action, e.value) for e in store.events()]
+
+    async def run() -> None:
+        import contextlib
+
+        async with contextlib.AsyncExitStack() as stack:
+            bob, bob_session = await connect(app, url, stack)
+            await sign_in_with(bob, "bob", "b-token")
+            await wait_until(bob, lambda: bob_session.state.labeler == "bob" and bob_session.state.unlocked)
+            await bob.update("Next", True)
+            await wait_until(bob, lambda: bob_session.state.selected is not None)
+            await bob.update("2 Perfect", True)
+            await wait_until(bob, lambda: config.db.exists() and len(events()) == 1)
+
+            ann, ann_session = await connect(app, url, stack)
+            await sign_in_with(ann, "bob", "a-token")  # her own token under bob's name
+            await wait_until(ann, lambda: ann_session.state.labeler == "bob" and any(
+                title.startswith("Wrong token") or body.startswith("Wrong token") for title, body in ann.notifications))
+            assert not ann_session.state.unlocked
+            await ann.update("Next", True)
+            await wait_until(ann, lambda: ann_session.state.selected is not None)
+            for kind, label, value in (("update", "Undo", True), ("trigger", "Undo", None), ("update", "Clear", True),
+                                       ("update", "0 Bad", True)):
+                await send_action(ann, kind, label, value)
+            await wait_until(ann, lambda: sum("refused" in body for _, body in ann.notifications) >= 4)
+            await ann.collect(1.0)
+            assert events() == [("bob", "label", 2)]  # bob's history is untouched
+            assert bob_session.state.unlocked  # and bob is still signed in with his own token
+
+    try:
+        run_async(run)
+    finally:
+        app.close()
 
 
 # ---------------------------------------------------------------- fuzzing
