@@ -9,11 +9,22 @@ and named pybullet_data objects only), floating hand, the top-1 grasp of each pl
   and with execution noise (``--pose-noise``, RMS metres and degrees, drawn per scene).
   The noise moves the hand: the near-field view is taken from where the hand really is,
   the head-camera adjustment is computed on the planned pose and then suffers the noise.
+- ``teabox``: seed 004's experiment 2 (top): a long box (pybullet_data's jenga block,
+  15 × 5 × 3 cm, a tea box that fits the Panda's 8 cm) lies flat in a random orientation
+  (0–360°) with its centre within ±5 cm of the gripper's centreline; the hand starts at one
+  fixed top-down pose (closing along world y). Run as it is, after a local adjustment on the
+  hand camera, and as the seed does: a global search, then a local one from the pregrasp
+  of the global result, then the grasp.
 - ``captures``: each planner on capture 0 alone (K = 1) and on K captures fused by the
   median, the mean and the mode (``core.captures``), executed without noise. ``--noise
   seed003`` (the default) draws each capture with seed 003's ±5 mm depth error (Fig. 18:
   σ = 2.5 mm, so that ±2σ = ±5 mm, on top of the shipped model's holes and outliers);
   ``--noise shipped`` uses the shipped model as it is (σ ≈ 1.5 mm at 0.7 m).
+- ``pose``: seed 003's "object pose evaluation is correct" (Tables 1–2): the centre-point
+  planner on the clean depth is the reference; on capture 0 alone and on K captures fused,
+  each segment's plane normal and centre are compared with the reference's (matched by the
+  nearest centre within 2 cm). A pose is correct when the normal is within
+  ``POSE_ANGLE_DEG`` and the centre within ``POSE_CENTRE_MM`` of the reference. No grasps run.
 - ``spread``: seed 003 Fig. 18–19 — on one scene of each kind, the clean depth with
   ``--repeats`` independent sets of K captures (K = 1, 5, 10, 20), each set fused by each
   fusion: the per-pixel spread of the fused depth across the repeats (the reading's
@@ -39,6 +50,9 @@ import numpy as np
 PLANNERS = ("edge_pairs", "centre_point")
 FUSIONS = ("median", "mean", "mode")
 SPREAD_COUNTS = (1, 5, 10, 20)  # seed 003 Fig. 18-19 shows one reading vs filtered ones; K as issue 15 asks
+POSE_ANGLE_DEG = 5.0  # ours: a 5° tilt error moves a 3 cm jaw's tip by about 3 mm
+POSE_CENTRE_MM = 5.0  # ours: the seed's ±5 mm
+POSE_MATCH_M = 0.02
 SEED003_SIGMA = 0.0025  # m: seed 003 §4.3 "the error was ± 5 mm", read as ±2σ
 
 
@@ -172,6 +186,102 @@ def capture_rows(kind: str, index: int, count: int, noise_name: str = "seed003")
     return rows
 
 
+def pose_rows(kind: str, index: int, count: int, noise_name: str) -> list[dict]:
+    """Per segment and variant: the centre-point pose's normal and centre error against the clean depth's."""
+    from core.captures import fuse_captures
+    from core.planners.centre_point import plan_centre_points
+    from sim.bullet import stdout_to_stderr
+    from sim.captures import noisy_captures, render_clean_depth
+    from sim.scenegen import SceneGenConfig, generate_scene
+
+    with stdout_to_stderr():
+        scene = generate_scene(SceneGenConfig(kind=kind), seed=SCENE_SEED, index=index)
+        clean = render_clean_depth(scene)
+    captures = noisy_captures(clean, float(scene.K[0, 0]), count, capture_noise(noise_name), seed=index)
+    _, reference = plan_centre_points(scene.with_depth(clean))
+    variants = {"K1": captures[0], **{f"K{count}_{fusion}": fuse_captures(captures, fusion) for fusion in FUSIONS}}
+    rows = []
+    for variant, depth in variants.items():
+        _, details = plan_centre_points(scene.with_depth(depth))
+        centres = np.array([d.centre for d in details]).reshape(-1, 3)
+        for ref in reference:
+            if ref.status != "ok":
+                continue
+            row = {"kind": kind, "index": index, "scene": scene.name, "variant": variant}
+            distance = np.linalg.norm(centres - ref.centre, axis=1) if len(centres) else np.array([np.inf])
+            nearest = int(np.argmin(distance))
+            if distance[nearest] > POSE_MATCH_M:
+                rows.append({**row, "matched": False, "angle_deg": "", "centre_mm": "", "correct": False})
+                continue
+            found = details[nearest]
+            angle = float(np.degrees(np.arccos(np.clip(abs(found.normal @ ref.normal), -1.0, 1.0))))
+            centre_mm = 1000.0 * float(distance[nearest])
+            correct = found.status == "ok" and angle <= POSE_ANGLE_DEG and centre_mm <= POSE_CENTRE_MM
+            rows.append({**row, "matched": True, "angle_deg": round(angle, 3), "centre_mm": round(centre_mm, 3),
+                         "correct": correct})
+    return rows
+
+
+def pose_summary(rows: list[dict]) -> list[dict]:
+    """Per kind and variant (and over all): segments, poses correct, median and 90th-percentile errors."""
+    table = []
+    for kind in [*sorted({r["kind"] for r in rows}), "all"]:
+        for variant in sorted({r["variant"] for r in rows}, key=lambda v: (v != "K1", v)):
+            members = [r for r in rows if r["variant"] == variant and kind in ("all", r["kind"])]
+            angles = np.array([r["angle_deg"] for r in members if r["matched"]], dtype=float)
+            centres = np.array([r["centre_mm"] for r in members if r["matched"]], dtype=float)
+            correct = sum(bool(r["correct"]) for r in members)
+            table.append({
+                "kind": kind, "variant": variant, "segments": len(members), "correct": correct,
+                "correct_rate": round(correct / max(len(members), 1), 4),
+                "angle_deg_median": round(float(np.median(angles)), 3) if angles.size else None,
+                "angle_deg_p90": round(float(np.quantile(angles, 0.9)), 3) if angles.size else None,
+                "centre_mm_median": round(float(np.median(centres)), 3) if centres.size else None,
+                "centre_mm_p90": round(float(np.quantile(centres, 0.9)), 3) if centres.size else None,
+            })
+    return table
+
+
+TEABOX_URDF = "pybullet_data:jenga/jenga.urdf"  # 0.15 x 0.05 x 0.03 m at scale 1
+TEABOX_HALF_HEIGHT = 0.015  # m
+TEABOX_OFFSET = 0.05  # m: seed 004 "centroid within ± 5 cm of the gripper's centerline"
+
+
+def teabox_rows(trial: int, camera_px: tuple[int, int]) -> list[dict]:
+    """One placement of the box: the fixed top-down grasp as it is, locally adjusted, and global then local."""
+    from core.scene import Scene, SceneObject
+    from core.transforms import make_transform
+    from sim.bullet import stdout_to_stderr
+    from sim.hand_camera import HandCameraConfig, adjust_near_field
+    from sim.world import build_world
+
+    rng = np.random.default_rng([SCENE_SEED, 4, trial])
+    yaw = float(rng.uniform(0.0, 2.0 * np.pi))
+    dx, dy = (float(v) for v in rng.uniform(-TEABOX_OFFSET, TEABOX_OFFSET, size=2))
+    c, s_ = np.cos(yaw), np.sin(yaw)
+    T_world_obj = make_transform(R=[[c, -s_, 0.0], [s_, c, 0.0], [0.0, 0.0, 1.0]], t=[dx, dy, TEABOX_HALF_HEIGHT])
+    scene = Scene(name=f"teabox_{trial:02d}", rgb=np.zeros((8, 8, 3), np.uint8), depth=np.ones((8, 8), np.float32),
+                  K=np.array([[8.0, 0, 4], [0, 8.0, 4], [0, 0, 1]]), T_world_cam=make_transform(t=[0, 0, 0.6]),
+                  objects=(SceneObject(1, TEABOX_URDF, 1.0, T_world_obj),))
+    T_fixed = make_transform(R=np.diag([1.0, -1.0, -1.0]), t=[0.0, 0.0, TEABOX_HALF_HEIGHT])
+    camera = HandCameraConfig(width=camera_px[0], height=camera_px[1])
+    base = {"trial": trial, "yaw_deg": round(float(np.degrees(yaw)), 2), "offset_mm": round(1000 * float(np.hypot(dx, dy)), 1)}
+    rows = []
+    with stdout_to_stderr(), build_world(scene) as world:
+        ok, reason = execute(world, T_fixed, 0.08)
+        rows.append({**base, "variant": "none", "success": ok, "reason": reason, "shift_mm": 0.0})
+        local, _ = adjust_near_field(world, T_fixed, 0.08, "local", camera=camera, seed=trial)
+        ok, reason = execute(world, local.T_adjusted, local.width)
+        rows.append({**base, "variant": "local", "success": ok, "reason": reason,
+                     "shift_mm": round(1000 * float(np.linalg.norm(local.T_adjusted[:3, 3] - T_fixed[:3, 3])), 1)})
+        first, _ = adjust_near_field(world, T_fixed, 0.08, "global", camera=camera, seed=trial)
+        second, _ = adjust_near_field(world, first.T_adjusted, first.width, "local", camera=camera, seed=trial + 1000)
+        ok, reason = execute(world, second.T_adjusted, second.width)
+        rows.append({**base, "variant": "global_then_local", "success": ok, "reason": reason,
+                     "shift_mm": round(1000 * float(np.linalg.norm(second.T_adjusted[:3, 3] - T_fixed[:3, 3])), 1)})
+    return rows
+
+
 def spread_rows(kind: str, repeats: int, noise_name: str) -> list[dict]:
     """Per K and fusion: the per-pixel spread across ``repeats`` fused maps and the error against the clean depth."""
     from core.captures import fuse_captures
@@ -227,7 +337,7 @@ def summarize(rows: list[dict], keys: tuple[str, ...]) -> list[dict]:
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("study", choices=("adjust", "captures", "spread"))
+    parser.add_argument("study", choices=("adjust", "captures", "pose", "spread", "teabox"))
     parser.add_argument("--scenes", type=int, default=20, help="scenes per kind")
     parser.add_argument("--kinds", default=",".join(KINDS))
     parser.add_argument("--pose-noise", default="0.005,5", help="RMS metres,degrees of the execution noise")
@@ -249,6 +359,34 @@ def main() -> int:
         summary = {"study": "spread", "noise": args.noise, "repeats": args.repeats, "seed": SCENE_SEED, "rows": rows}
         (args.out / f"spread_{args.noise}.json").write_text(json.dumps(summary, indent=1))
         print(json.dumps(rows, indent=1))
+        return 0
+    if args.study == "teabox":
+        for trial in range(args.scenes):
+            rows += teabox_rows(trial, camera)  # type: ignore[arg-type]
+            print(f"teabox {trial + 1}/{args.scenes} ({time.perf_counter() - started:.0f} s)", file=sys.stderr)
+        args.out.mkdir(parents=True, exist_ok=True)
+        with (args.out / "teabox_attempts.csv").open("w", newline="") as handle:
+            writer = csv.DictWriter(handle, fieldnames=list(rows[0]))
+            writer.writeheader()
+            writer.writerows(rows)
+        summary = {"study": "teabox", "trials": args.scenes, "seed": SCENE_SEED, "urdf": TEABOX_URDF,
+                   "hand_camera_px": list(camera), "cells": summarize(rows, ("variant",))}
+        (args.out / "teabox_summary.json").write_text(json.dumps(summary, indent=1))
+        print(json.dumps(summary["cells"], indent=1))
+        return 0
+    if args.study == "pose":
+        for kind in kinds:
+            for index in range(args.scenes):
+                rows += pose_rows(kind, index, args.captures, args.noise)
+        args.out.mkdir(parents=True, exist_ok=True)
+        with (args.out / f"pose_{args.noise}_attempts.csv").open("w", newline="") as handle:
+            writer = csv.DictWriter(handle, fieldnames=list(rows[0]))
+            writer.writeheader()
+            writer.writerows(rows)
+        summary = {"study": "pose", "noise": args.noise, "captures": args.captures, "scenes_per_kind": args.scenes,
+                   "seed": SCENE_SEED, "angle_deg": POSE_ANGLE_DEG, "centre_mm": POSE_CENTRE_MM, "rows": pose_summary(rows)}
+        (args.out / f"pose_{args.noise}_summary.json").write_text(json.dumps(summary, indent=1))
+        print(json.dumps(summary["rows"], indent=1))
         return 0
     for kind in kinds:
         for index in range(args.scenes):
