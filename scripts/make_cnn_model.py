@@ -82,8 +82,8 @@ def main(
     seed: int = 0,
     trials: int = 2,
     workers: int = 2,
-    epochs: int = 40,
-    threads: int = 0,
+    epochs: int = 60,
+    threads: int = 1,
     build: Path = DEFAULT_BUILD,
     out: Path = DEFAULT_MODEL,
     card: Path = DEFAULT_CARD,
@@ -98,7 +98,9 @@ def main(
         trials: perturbed trials per rectangle.
         workers: local worker processes for the sim labels.
         epochs: training epochs.
-        threads: torch threads (0 = every core).
+        threads: torch threads (0 = every core). One by default: the weights then depend
+            on no machine's core count, and on a shared machine a second thread spins
+            more than it helps (the sim labels use both cores).
         build: working folder (data, checkpoints, report).
         out: the model file.
         card: the data card to write.
@@ -123,7 +125,7 @@ def main(
     report.update(generation=generation, total_seconds=round(seconds, 1), model=str(out))
     (build / "train_report.json").write_text(json.dumps(report, indent=1) + "\n")
     command = (f"make cnn-model   # = python scripts/make_cnn_model.py --single {single} --packed {packed} "
-               f"--seed {seed} --trials {trials} --epochs {epochs} --workers {workers}")
+               f"--seed {seed} --trials {trials} --epochs {epochs} --workers {workers} --threads {threads}")
     card.parent.mkdir(parents=True, exist_ok=True)
     card.write_text(data_card(dataset.counts(), command, generation, seconds))
     print(json.dumps({"model": str(out), "card": str(card), "seconds": round(seconds, 1),

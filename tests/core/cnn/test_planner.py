@@ -96,8 +96,8 @@ def test_info_and_other_planners_import_no_torch():
     assert result.stdout.strip().endswith("ok")
 
 
-@pytest.mark.skipif(not DEFAULT_MODEL.is_file(), reason="the shipped model is built by `make cnn-model`")
 def test_plan_command_with_the_shipped_model():
+    assert DEFAULT_MODEL.is_file(), "models/cnn_grid.pt ships with the project (make cnn-model rebuilds it)"
     result = subprocess.run(
         [sys.executable, "-c", "from app.cli import entrypoint; entrypoint()", "plan", "single_000", "--planner",
          "cnn", "--top", "3"], cwd=REPO, capture_output=True, text=True, timeout=300,
