@@ -26,6 +26,7 @@ REPO = Path(__file__).resolve().parents[1]
 def main(
     rounds: int = 100,
     kinds: tuple[str, ...] = KINDS,
+    rankers: tuple[str, ...] = ("heuristic", "model"),
     mode: str = "arm",
     workers: int = 2,
     seed: int = 0,
@@ -39,6 +40,8 @@ def main(
     Args:
         rounds: rounds per kind and ranker (issue 11: 100).
         kinds: scene kinds.
+        rankers: which of ``heuristic`` and ``model`` to run now; the other's summary is
+            read from ``out`` (it must be of the same rounds, mode and seed).
         mode: arm or floating.
         workers: local worker processes.
         seed: the eval scenes' seed (0: never used for training).
@@ -48,12 +51,21 @@ def main(
         decide: write the manifest (--no-decide: only evaluate).
     """
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
+    unknown = set(rankers) - {"heuristic", "model"}
+    if unknown:
+        raise SystemExit(f"--rankers: expected heuristic and/or model, got {sorted(unknown)}")
     success: dict[str, dict[str, float]] = {}
     started = time.perf_counter()
     for kind in kinds:
         for name, ranker in (("heuristic", "heuristic"), ("model", str(model))):
+            config = EvalConfig(kind=kind, rounds=rounds, seed=seed, ranker=ranker, mode=mode, workers=workers)
             step = time.perf_counter()
-            summary = evaluate(EvalConfig(kind=kind, rounds=rounds, seed=seed, ranker=ranker, mode=mode, workers=workers), out)
+            if name in rankers:
+                summary = evaluate(config, out)
+            elif not decide:
+                continue
+            else:
+                summary = _recorded(out / f"summary_{config.stem}.json", rounds)
             success.setdefault(kind, {})[name] = float(summary["success_rate"])
             print(json.dumps({"kind": kind, "ranker": name, "success_rate": summary["success_rate"],
                               "declutter_rate": summary.get("declutter_rate"), "attempts": summary["attempts"],
@@ -62,6 +74,16 @@ def main(
         shipped = write_manifest(success, model.name, manifest, {"rounds": rounds, "mode": mode, "seed": seed})
         print(json.dumps({"default": shipped.ranker, "reason": shipped.reason,
                           "seconds": round(time.perf_counter() - started, 1)}, indent=2))
+
+
+def _recorded(path: Path, rounds: int) -> dict:
+    """A summary written by an earlier run; it must have ``rounds`` rounds."""
+    if not path.is_file():
+        raise SystemExit(f"{path}: missing; run this ranker first (--rankers)")
+    summary = json.loads(path.read_text())
+    if summary.get("rounds") != rounds:
+        raise SystemExit(f"{path}: rounds: {summary.get('rounds')}, expected {rounds}")
+    return summary
 
 
 if __name__ == "__main__":

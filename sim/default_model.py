@@ -54,6 +54,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from core.features.registry import THESIS, THESIS_CLEARANCE
 from core.ranking.default import DEFAULT_MODEL_FILE as DEFAULT_MODEL_PATH
 from sim.scenegen import SCENE_KINDS
 from sim.simlabel import SIM_SOURCE, SimLabelConfig
@@ -69,8 +70,6 @@ SELECTION_STREAM = 7  # extra word of the random-pick streams, apart from the sc
 LABELER = "sim-default-model"
 MIN_GROUP_SIZE = 2  # a scene needs two labeled candidates to be ranked (core.ranking.dataset)
 C_GRID = (1.0, 10.0, 100.0)  # around NDCGRankSVM's default C = 10 (core/ranking/ndcg_svm.py)
-THESIS = "thesis"
-THESIS_CLEARANCE = "thesis+clearance"
 FEATURE_SETS = (THESIS, THESIS_CLEARANCE)
 MIN_ROUNDS = 3  # issue 11 §3: at least three hard-example rounds
 SIM_RESULTS = "sim_results.json"  # scene -> key -> successful trials, for benchmarks/bench_label_efficiency.py
@@ -103,11 +102,11 @@ class DefaultModelConfig:
     seed: int = TRAIN_SEED
     first_index: int = TRAIN_FIRST_INDEX
     top_n: int = 8
-    random_n: int = 8
+    random_n: int = 4
     rounds: int = MIN_ROUNDS
-    picks_top_n: int = 6
-    picks_spread_n: int = 2
-    trials: int = 5
+    picks_top_n: int = 5
+    picks_spread_n: int = 1
+    trials: int = 4
     workers: int = 2
     C: tuple[float, ...] = C_GRID
     feature_sets: tuple[str, ...] = FEATURE_SETS
@@ -300,16 +299,9 @@ class LabelBook:
         return sum(len(keys) for keys in self.successes.values())
 
 
-def _feature_columns(feature_names: tuple[str, ...], feature_set: str) -> npt.NDArray[np.intp]:
-    from core.features import FEATURE_NAMES
-
-    if feature_set == THESIS:
-        return np.array([feature_names.index(name) for name in FEATURE_NAMES], dtype=np.intp)
-    return np.arange(len(feature_names), dtype=np.intp)
-
-
 def training_data(plans: dict[str, Any], book: LabelBook, config: DefaultModelConfig, feature_set: str) -> Any:
     """The labels so far as ranking data: rows = labeled candidates, groups = scenes."""
+    from core.features.registry import feature_columns
     from core.ranking.dataset import TrainingData
     from sim.simlabel import label_from_fraction
 
@@ -319,7 +311,7 @@ def training_data(plans: dict[str, Any], book: LabelBook, config: DefaultModelCo
         labeled = book.successes.get(scene, {})
         if len(labeled) < MIN_GROUP_SIZE:
             continue
-        columns = _feature_columns(grasps.feature_names, feature_set)
+        columns = feature_columns(grasps.feature_names, feature_set)
         names = tuple(grasps.feature_names[c] for c in columns)
         rows = [grasps.index_of(key) for key in sorted(labeled)]
         X.append(grasps.features[np.ix_(rows, columns)].astype(np.float64))
@@ -375,9 +367,9 @@ def fit_round(plans: dict[str, Any], book: LabelBook, config: DefaultModelConfig
 
 def model_scores(model: Any, grasps: Any) -> npt.NDArray[np.float64]:
     """(N,) scores of a fitted model on a GraspSet, its columns taken by name."""
-    names = [str(n) for n in model.feature_names_in_]
-    columns = [grasps.feature_names.index(name) for name in names]
-    return np.asarray(model.decision_function(grasps.features[:, columns].astype(np.float64)), dtype=np.float64)
+    from core.ranking import score_grasps
+
+    return score_grasps(model, grasps)
 
 
 def top1_success(plans: dict[str, Any], scores: dict[str, npt.NDArray[np.float64]], book: LabelBook) -> dict[str, Any]:
@@ -520,7 +512,6 @@ def build_default_model(config: DefaultModelConfig | None = None) -> dict[str, A
     assert fit is not None
     config.model_path.parent.mkdir(parents=True, exist_ok=True)
     save_model(fit.model, config.model_path)
-    _record_feature_set(config.model_path, fit.feature_set)
     seconds["total"] = time.perf_counter() - started
     scenes = [_scene_row(p, book) for p in prepared_list]
     summary = {
@@ -539,13 +530,6 @@ def build_default_model(config: DefaultModelConfig | None = None) -> dict[str, A
     (config.build_dir / SIM_RESULTS).write_text(json.dumps({"trials": book.trials, "successes": book.successes}))
     config.model_path.with_suffix(".md").write_text(model_card(summary))
     return summary
-
-
-def _record_feature_set(model_path: Path, feature_set: str) -> None:
-    """Write the model's feature set into its JSON (kept by ``load_model`` as ``feature_set``)."""
-    document = json.loads(model_path.read_text())
-    document["feature_set"] = feature_set
-    model_path.write_text(json.dumps(document, indent=1) + "\n")
 
 
 def _scene_row(p: PreparedScene, book: LabelBook) -> dict[str, Any]:
