@@ -6,7 +6,8 @@
 - ``cost``: the seven terms of P poses at once;
 - ``search``: start poses and the coordinate-wise descent, ``adjust_grasp``;
 - ``reference``: a naive per-point loop of the cost (the tests' oracle, the benchmark's baseline);
-- ``stage``: ``AdjustStage``, registered as ``adjust_local`` / ``adjust_global``.
+- ``stage``: ``AdjustStage``, registered as ``adjust_local`` / ``adjust_global``; the terms as
+  named columns (``TERM_FEATURES``, ``with_term_features``) for colouring and tables.
 """
 
 from __future__ import annotations
