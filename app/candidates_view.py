@@ -1,8 +1,10 @@
 """Candidates in 3D: one batched glyph node for all, and the selected one drawn full size.
 
 A glyph is a small gripper in the grasp frame (FORMATS.md: +z approach, +y closing):
-two fingers, a palm and the contact line. Its y axis is scaled per instance by the
-candidate's width, so one mesh serves every opening.
+two fingers and the contact line (no palm: a few hundred palms would hide the object). Its
+y axis is scaled per instance by the candidate's width, so one mesh serves every opening.
+Colours are sent linearised (``linear_colors``): three.js treats instance colours as linear
+and brightens them on output, which washed them out beside the legend.
 
 The selected candidate is the executing hand itself (the Franka Panda hand's visual
 meshes, opened to the candidate's width), translucent, with its contacts and approach
@@ -39,11 +41,11 @@ N_SPHERES = 3  # seed 001 §3.4.4
 class GlyphStyle:
     """Glyph dimensions in metres (the small, schematic gripper of every candidate)."""
 
-    finger_length: float = 0.025
-    finger_side: float = 0.004  # x extent of fingers and palm
-    finger_frac: float = 0.06  # finger thickness along y, as a fraction of the width
-    palm_height: float = 0.003
-    bar_side: float = 0.0008  # the contact line's cross-section
+    # Slim on purpose: a few hundred of them must not hide the object they grasp (issue 13 §3).
+    finger_length: float = 0.018
+    finger_side: float = 0.0018  # x extent of the fingers
+    finger_frac: float = 0.04  # finger thickness along y, as a fraction of the width
+    bar_side: float = 0.0006  # the contact line's cross-section
 
 
 def _box(lo: tuple[float, float, float], hi: tuple[float, float, float]) -> trimesh.Trimesh:
@@ -62,7 +64,6 @@ def glyph_mesh(
     parts = [
         _box((-half_x, -0.5 - t, -d), (half_x, -0.5, 0.0)),  # finger 1
         _box((-half_x, 0.5, -d), (half_x, 0.5 + t, 0.0)),  # finger 2
-        _box((-half_x, -0.5 - t, -d - style.palm_height), (half_x, 0.5 + t, -d)),  # palm
         _box((-b, -0.5, -b), (b, 0.5, b)),  # contact line
     ]
     mesh = trimesh.util.concatenate(parts)
@@ -80,6 +81,14 @@ def gripper_mesh(gripper: GripperSpec, width: float) -> trimesh.Trimesh:
         _box((-palm_x / 2, -palm_y / 2, -d - palm_z), (palm_x / 2, palm_y / 2, -d)),
     ]
     return trimesh.util.concatenate(parts)
+
+
+def linear_colors(colors: npt.NDArray[np.uint8]) -> npt.NDArray[np.uint8]:
+    """(N, 3) sRGB colours as the linear values three.js expects of instance colours, so the
+    drawn glyph shows the legend's sRGB colour (the sRGB transfer function, IEC 61966-2-1)."""
+    c = np.asarray(colors, dtype=np.float64) / 255.0
+    linear = np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
+    return np.rint(255.0 * linear).astype(np.uint8)
 
 
 def instance_scales(grasps: GraspSet, visible: npt.NDArray[np.bool_]) -> npt.NDArray[np.float32]:
@@ -107,7 +116,7 @@ def add_candidates(
         batched_wxyzs=wxyzs,
         batched_positions=positions,
         batched_scales=instance_scales(grasps, visible),
-        batched_colors=np.ascontiguousarray(colors, dtype=np.uint8),
+        batched_colors=linear_colors(colors),
         cast_shadow=False,
         receive_shadow=False,
         lod="off",

@@ -30,8 +30,8 @@ class ViewStyle:
     frustum_scale: float = 0.08
     frustum_image_side: int = 320  # px, the frustum's image is downsized to this width
     object_margin: float = 0.005  # m above the table: a point counts as an object's without a segmentation
-    view_fov: float = 1.0  # rad, the vertical field of view assumed when framing (viser's default is ~1.3)
-    min_view_distance: float = 0.3  # m
+    view_fov: float = 1.0  # rad, the vertical field of view assumed when the browser has not reported its own
+    min_view_distance: float = 0.12  # m
     view_elevation_deg: tuple[float, float] = (35.0, 65.0)  # framing views stay within these elevations
     selection_view_distance: float = 0.25  # m, "Frame selection"
 

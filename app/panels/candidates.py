@@ -9,7 +9,7 @@ import numpy.typing as npt
 import viser
 
 from app import intents
-from app.candidates_view import SelectedView, add_candidates, instance_scales
+from app.candidates_view import SelectedView, add_candidates, instance_scales, linear_colors
 from app.widgets import Dispatch
 from core.grasps import GraspSet
 
@@ -45,7 +45,7 @@ class CandidatesLayer:
     def set_colors(self, colors: npt.NDArray[np.uint8]) -> None:
         """New colours only (no geometry)."""
         if self.glyphs is not None:
-            self.glyphs.batched_colors = np.ascontiguousarray(colors, dtype=np.uint8)
+            self.glyphs.batched_colors = linear_colors(colors)
 
     def set_drawn(self, grasps: GraspSet, drawn: npt.NDArray[np.bool_]) -> None:
         """New visibility only: glyphs not drawn get scale 0 (nothing is sent when it is unchanged)."""

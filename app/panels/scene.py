@@ -3,6 +3,7 @@ the scene's cloud, table and frustum in 3D."""
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -88,14 +89,22 @@ class ScenePanel:
         if self._frustum is not None and self._frustum.visible != state.show_frustum:
             self._frustum.visible = state.show_frustum
 
+    def _framing_style(self) -> ViewStyle:
+        """The view style with the browser's own vertical field of view, once it has reported it."""
+        try:
+            fov = float(self.client.camera.fov)
+        except (AssertionError, AttributeError, TypeError, ValueError):  # no camera message yet
+            return self._style
+        return dataclasses.replace(self._style, view_fov=fov) if 0.1 < fov < 3.0 else self._style
+
     def frame_objects(self, scene: Scene) -> None:
         """Move this client's camera to frame the scene's objects, from the sensor's side."""
-        position, target = view_camera(scene, self._style)
+        position, target = view_camera(scene, self._framing_style())
         self._move_camera(position, target)
 
     def frame_point(self, scene: Scene, target: np.ndarray, radius: float) -> None:
         """Move this client's camera to frame a sphere (e.g. the selected grasp), from the sensor's side."""
-        position, look_at = framing_view(target, radius, scene.T_world_cam[:3, 3] - target, self._style)
+        position, look_at = framing_view(target, radius, scene.T_world_cam[:3, 3] - target, self._framing_style())
         self._move_camera(position, look_at)
 
     def _move_camera(self, position: np.ndarray, target: np.ndarray) -> None:

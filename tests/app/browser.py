@@ -22,7 +22,7 @@ CHROMIUM_ARGS = [
     "--no-first-run",
     "--disable-quic",
 ]
-SERVER_START_TIMEOUT = 60.0  # seconds, for the server to accept connections
+SERVER_START_TIMEOUT = 180.0  # seconds, for the server to accept connections (a loaded 2-core machine)
 
 
 def free_port() -> int:
