@@ -162,6 +162,26 @@ def bbox_walls(
     return sides
 
 
+def finger_opening(
+    points: npt.NDArray[np.float64], centre: npt.NDArray[np.float64], closing: npt.NDArray[np.float64],
+    width: float, gripper: GripperSpec, config: TwoFingerConfig,
+) -> float | None:
+    """The finger opening, m, of a top-down grip at ``centre`` closing along ``closing`` (3,), or None.
+
+    The fingers must come down outside every point of the object in their strip (the
+    finger width either side of the closing line) from the grip height up: the walls'
+    distance ``width`` or that extent, whichever is wider, plus ``opening_margin`` a side.
+    A wall pair from the top face's contour would otherwise drop the fingers onto a
+    side that slopes outwards below it. None when that is wider than the hand opens.
+    """
+    along = np.cross(DOWN, closing)
+    offset = points - centre
+    in_strip = (np.abs(offset @ along) <= gripper.finger_width / 2 + config.opening_margin) & (offset[:, 2] >= 0.0)
+    half = max(width / 2.0, float(np.abs(offset[in_strip] @ closing).max()) if in_strip.any() else 0.0)
+    opening = 2.0 * (half + config.opening_margin)
+    return opening if opening <= gripper.max_width else None
+
+
 def _grip(
     wall_i: Wall,
     wall_j: Wall,
@@ -203,13 +223,20 @@ def _grip(
         dropped["walls too far apart" if width > gripper.min_width else "walls too close"] += 1
         return None
     vertex_z = float(obj.points[:, 2].max())
-    z = max(grip_z, vertex_z - gripper.finger_depth + PALM_MARGIN, table_z + config.min_grip_height)
+    # the origin is the TCP, tip_offset above the fingertips; the palm's underside is finger_depth
+    # above the tips and stays PALM_MARGIN above the object's top
+    z = max(grip_z, vertex_z + PALM_MARGIN - gripper.finger_depth + gripper.tip_offset,
+            table_z + config.min_grip_height)
     if z > min(wall_i.top_z, wall_j.top_z):
         dropped["no wall to grip above the table"] += 1
         return None
     middle_xy = t * along + 0.5 * (s_i + s_j) * closing
     centre = np.array([middle_xy[0], middle_xy[1], z])
     y = np.array([closing[0], closing[1], 0.0])
+    opening = finger_opening(obj.points, centre, y, width, gripper, config)
+    if opening is None:
+        dropped["object wider than the hand between the fingers"] += 1
+        return None
     T = np.eye(4)
     T[:3, 0], T[:3, 1], T[:3, 2], T[:3, 3] = np.cross(y, DOWN), y, DOWN, centre
     contacts = np.stack([centre - 0.5 * width * y, centre + 0.5 * width * y])
@@ -222,7 +249,7 @@ def _grip(
         key=f"{prefix}:{obj.id}:{mm(centre)}:{round(float(np.degrees(np.arctan2(y[1], y[0]))) % 180)}",
         mode=mode,
         T_world_grasp=T,
-        width=min(width + 2.0 * config.opening_margin, gripper.max_width),  # the finger opening
+        width=opening,
         contacts=contacts,
         quality=float(quality),
         metrics={"d_cog": d_cog, "grip_depth": depth, "wall_angle": angle, "approach_tilt": 0.0},

@@ -175,3 +175,24 @@ def test_a_mode_is_refused_when_it_finds_nothing_all_collide_or_its_quality_is_l
     assert _outcome([candidate(0.2)], Counter(), 0.3) == "best quality 0.20 < 0.3"
     assert _outcome([candidate(0.2)], Counter(), None) == ""  # single-mode planners take any quality
     assert _outcome([candidate(0.5)], Counter(), 0.3) == ""
+
+
+def test_the_fingers_open_past_a_side_that_slopes_out_below_the_top() -> None:
+    from core.grasps import GripperSpec
+    from core.planners.gpa.config import TwoFingerConfig
+    from core.planners.gpa.two_finger import finger_opening
+
+    # a frustum: 20 mm wide at its top (z = 40 mm), 50 mm wide at z = 0, sampled on its faces
+    z = np.linspace(0.0, 0.04, 41)
+    half = 0.025 - 0.015 * z / 0.04
+    y = np.concatenate([half, -half])
+    points = np.column_stack([np.zeros(82), y, np.concatenate([z, z])])
+    config, gripper = TwoFingerConfig(opening_margin=0.005), GripperSpec.panda()
+    closing = np.array([0.0, 1.0, 0.0])
+    # walls from the top face's contour are 20 mm apart; at a 20 mm grip height the side is 35 mm wide
+    opening = finger_opening(points, np.array([0.0, 0.0, 0.02]), closing, 0.02, gripper, config)
+    np.testing.assert_allclose(opening, 2 * (0.025 - 0.015 * 0.5) + 2 * 0.005)
+    beside = points + np.array([0.05, 0.0, 0.0])  # out of the finger strip: only the walls count
+    np.testing.assert_allclose(finger_opening(beside, np.array([0.0, 0.0, 0.02]), closing, 0.02, gripper, config),
+                               0.02 + 2 * 0.005)
+    assert finger_opening(points * [1, 4, 1], np.array([0.0, 0.0, 0.0]), closing, 0.02, gripper, config) is None

@@ -94,7 +94,9 @@ def test_cuboid_bbox_walls_are_its_faces(cuboid_scene) -> None:
     distance = np.linalg.norm(grasps.contacts_world[:, 0] - grasps.contacts_world[:, 1], axis=1)
     np.testing.assert_allclose(np.sort(np.unique(np.round(distance, 2))), [0.04, 0.06], atol=0.004)
     margin, max_width = GPAConfig().two_finger_planner.opening_margin, GPAConfig().two_finger.max_width
-    np.testing.assert_allclose(grasps.width, np.minimum(distance + 2 * margin, max_width))  # the opening
+    # the opening clears the walls by the margin a side (and the box's noisy points in the finger strip)
+    assert np.all(grasps.width >= distance + 2 * margin - 1e-9) and np.all(grasps.width <= max_width)
+    assert np.all(grasps.width <= distance + 2 * margin + 0.004)
     np.testing.assert_allclose(grasps.T_world_grasp[:, 2, 3], obj.centroid[2], atol=1e-9)  # grip at CoG_z
 
 
