@@ -29,12 +29,12 @@ class Permission(enum.Enum):
     VIEW = "view"  # anyone: open catalogue scenes, change one's own view
     PLAN = "plan"  # the token: planner runs off the server's defaults
     SIM = "sim"  # the token: a simulation run
-    PRESENT = "present"  # the token: take over the followers' view
+    PRESENT = "present"  # the token and a labeler name: take over the followers' view
     LABEL = "label"  # the token and a labeler name: label, clear, undo, redo, pre-label
     TRAIN = "train"  # the token and a labeler name
 
 
-NEEDS_LABELER = frozenset({Permission.LABEL, Permission.TRAIN})
+NEEDS_LABELER = frozenset({Permission.LABEL, Permission.TRAIN, Permission.PRESENT})  # only labelers present
 
 
 class Refused(Exception):

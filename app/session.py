@@ -486,6 +486,7 @@ class Session:
         self._planning = False
         self.inspection.progress(None)
         key, self.state.pending_key = self.state.pending_key, None
+        logger.info("plan: %s sample %d seed %d: %d candidates", name, self.state.sample_size, self.state.seed, len(grasps))
         self.state.picking_order = self.services.picking_order(name, grasps.planner)
         self.centre_point.clear()
         self._show_grasps(grasps, key)

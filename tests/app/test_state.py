@@ -120,3 +120,11 @@ def test_labels_keys_and_counts() -> None:
     assert index_of_key(state, key) == 3 and index_of_key(state, "nope") is None
     state.selected = 3
     assert selected_key(state) == key
+
+
+def test_presenting_needs_a_labeler_name() -> None:
+    from app.permissions import Access, Permission, refusal
+
+    assert refusal(Permission.PRESENT, Access(unlocked=True, labeler=None), "Present") is not None
+    assert refusal(Permission.PRESENT, Access(unlocked=True, labeler="ada"), "Present") is None
+    assert refusal(Permission.PRESENT, Access(unlocked=False, labeler="ada"), "Present") is not None
