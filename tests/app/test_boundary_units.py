@@ -171,3 +171,17 @@ def test_a_hung_worker_is_killed_and_replaced(tmp_path: Path) -> None:
     finally:
         services.close()
     assert services.store is not None
+
+
+def test_each_replay_poses_its_own_robot_model() -> None:
+    # ViserUrdf poses the URDF object it is given: a shared one would move under every replay at once.
+    from app.replay import robot_urdf
+    from sim.trace import HAND_ROBOT_URDF
+
+    first, second = robot_urdf(HAND_ROBOT_URDF), robot_urdf(HAND_ROBOT_URDF)
+    assert first is not second
+    before = np.array(second.cfg, dtype=float)
+    assert before.size >= 1  # the fingers
+    first.update_cfg(before + 0.01)
+    assert np.allclose(first.cfg, before + 0.01)
+    assert np.allclose(second.cfg, before)  # the other client's robot did not move
