@@ -115,11 +115,23 @@ def top_heights(scene: Scene, rectangles: Rectangles, percentile: float = 90.0) 
     ok = inside & np.isfinite(depth) & (depth > 0)
     points = scene.pixels_to_world(np.stack([u.ravel(), v.ravel()], axis=1), depth.ravel())
     z = np.where(ok, points[:, 2].reshape(n, -1), np.nan)
-    tops = np.full(n, scene.table_z)
-    has = ok.any(axis=1)
-    if has.any():
-        tops[has] = np.nanpercentile(z[has], percentile, axis=1)
-    return np.maximum(tops, scene.table_z)
+    return np.maximum(_row_percentile(z, percentile, scene.table_z), scene.table_z)
+
+
+def _row_percentile(values: npt.NDArray[np.float64], percentile: float, empty: float) -> npt.NDArray[np.float64]:
+    """(N,) per-row ``percentile`` of (N, M) values ignoring NaN (linear, as ``np.nanpercentile``); ``empty`` for all-NaN rows.
+
+    One sort for all rows instead of ``nanpercentile``'s per-row loop.
+    """
+    ordered = np.sort(values, axis=1)  # NaN sorts last
+    count = np.sum(np.isfinite(values), axis=1)
+    position = np.maximum(count - 1, 0) * (percentile / 100.0)
+    low = np.floor(position).astype(np.intp)
+    high = np.minimum(low + 1, np.maximum(count - 1, 0))
+    rows = np.arange(values.shape[0])
+    a, b = ordered[rows, low], ordered[rows, high]
+    out = a + (b - a) * (position - low)
+    return np.where(count > 0, out, empty)
 
 
 def rectangles_to_grasps(scene: Scene, rectangles: Rectangles, config: MappingConfig | None = None) -> MappedGrasps:

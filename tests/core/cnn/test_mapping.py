@@ -69,3 +69,17 @@ def test_round_trip_oblique_camera_stays_within_the_metric():
 
     for i in range(len(rects)):
         assert rectangle_matches(back.subset([i]), rects.subset([i]))[0]
+
+
+def test_row_percentile_matches_numpy():
+    from core.cnn.mapping import _row_percentile
+
+    rng = np.random.default_rng(2)
+    values = rng.normal(size=(40, 45))
+    values[rng.random(values.shape) < 0.3] = np.nan
+    values[3] = np.nan
+    values[5, 1:] = np.nan
+    for p in (0.0, 37.5, 90.0, 100.0):
+        got = _row_percentile(values, p, -7.0)
+        want = np.array([np.nanpercentile(r, p) if np.isfinite(r).any() else -7.0 for r in values])
+        np.testing.assert_allclose(got, want, atol=1e-12)
