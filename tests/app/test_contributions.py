@@ -85,3 +85,20 @@ def test_typed_fractions() -> None:
     assert typed_number("0.05", 0.0, 0.1, "Range min", whole=False) == pytest.approx(0.05)
     with pytest.raises(Rejected, match=r"outside the allowed range 0\.\.0\.1; nothing changed"):
         typed_number("0.5", 0.0, 0.1, "Range min", whole=False)
+
+
+def test_plan_explain_prints_the_inspectors_contributions(grasps) -> None:
+    import subprocess
+    import sys
+
+    key = str(grasps.keys[grasps.order()[0]])
+    result = subprocess.run(
+        [sys.executable, "-c", "from app.cli import entrypoint; entrypoint()", "plan", "single_000", "--sample", "150",
+         "--model", "heuristic", "--explain", key],
+        capture_output=True, text=True, timeout=600,
+    )
+    assert result.returncode == 0, result.stderr[-2000:]
+    index = grasps.index_of(key)
+    expected = heuristic_breakdown(grasps.features[index], grasps.feature_names).text()
+    assert expected in result.stdout  # the same breakdown the browser's inspector draws as bars
+    assert "raises it" in result.stdout and "lowers it" in result.stdout
