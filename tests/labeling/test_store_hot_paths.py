@@ -48,6 +48,7 @@ def test_one_scenes_reads_do_not_read_the_other_scenes_events(tmp_path: Path) ->
             "current_labels": lambda: store.current_labels("quiet"),
             "has_scene": lambda: store.has_scene("quiet"),
             "count_events": lambda: store.count_events("quiet"),
+            "progress": lambda: store.progress("quiet"),  # the per-label progress line
         }
         before = {name: vm_steps(store, read) for name, read in reads.items()}
         keys = [f"edge:{i}" for i in range(N_OTHER)]
