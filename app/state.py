@@ -160,7 +160,8 @@ def rank_order(state: ClientState) -> npt.NDArray[np.intp]:
 
 def suggested_target(state: ClientState, scores: npt.NDArray[np.float64] | None = None) -> int | None:
     """The candidate to label next by "suggested": among the ranker's top 10 unlabeled shown,
-    prefilter-OK candidates, the closest call (:func:`core.ranking.active.suggest_next`).
+    prefilter-OK candidates, the one the planner's heuristic (``grasps.quality``) ranks most
+    differently (:func:`core.ranking.active.most_disputed`).
 
     Args:
         state: the client's state.
@@ -168,14 +169,15 @@ def suggested_target(state: ClientState, scores: npt.NDArray[np.float64] | None 
             session's own ranking (``grasps.scores``).
     """
     from core.grasps import Prefilter
-    from core.ranking.active import suggest_next
+    from core.ranking.active import most_disputed
 
     if state.grasps is None or len(state.grasps) == 0:
         return None
     grasps = state.grasps
     mask = state.mask if len(state.mask) == len(grasps) else np.ones(len(grasps), dtype=bool)
     eligible = mask & (np.asarray(grasps.prefilter) == Prefilter.OK)
-    return suggest_next(grasps.scores if scores is None else scores, state.labels != UNLABELED, eligible)
+    ranker = grasps.scores if scores is None else scores
+    return most_disputed(ranker, grasps.quality, state.labels != UNLABELED, eligible)
 
 
 def walk_order(state: ClientState) -> npt.NDArray[np.intp]:

@@ -37,7 +37,7 @@ from core.ranking.metrics import ndcg_at_k  # noqa: E402
 from sim.default_model import DEFAULT_BUILD_DIR, SIM_RESULTS  # noqa: E402
 from sim.simlabel import label_from_fraction  # noqa: E402
 
-COLOURS = {"suggested": (40, 140, 240), "greedy": (60, 170, 60), "random": (120, 120, 120)}  # BGR
+COLOURS = {"suggested": (40, 140, 240), "disagree": (200, 60, 160), "greedy": (60, 170, 60), "random": (120, 120, 120)}  # BGR
 
 
 @dataclass
@@ -84,28 +84,28 @@ def held_out_figures(model: NDCGRankSVM | None, test: list[ScenePool]) -> tuple[
 
 
 def run_strategy(
-    strategy: str, train: list[ScenePool], test: list[ScenePool], budgets: list[int], refit_every: int, seed: int
+    strategy: str, train: list[ScenePool], test: list[ScenePool], budgets: list[int], refit_every: int, seed: int,
+    per_visit: int,
 ) -> list[tuple[float, float]]:
     rng = np.random.default_rng([seed, STRATEGIES.index(strategy)])
     order = [train[i] for i in np.random.default_rng(seed).permutation(len(train))]  # same visits for every strategy
     labeled = {pool.name: np.zeros(len(pool.label), dtype=bool) for pool in train}
     model: NDCGRankSVM | None = None
     figures, n, visit = [], 0, 0
-    while n < budgets[-1]:
+    while n < budgets[-1] and visit < len(order) * max(len(p.label) for p in train):
         pool = order[visit % len(order)]
         visit += 1
-        if visit > len(order) * max(len(p.label) for p in train) + len(order):
-            break  # every candidate labeled
-        scores = pool.heuristic if model is None else model.decision_function(pool.X)
-        pick = next_by_strategy(strategy, scores, labeled[pool.name], rng=rng)
-        if pick is None:
-            continue
-        labeled[pool.name][pick] = True
-        n += 1
-        if n % refit_every == 0:
-            model = refit(train, labeled) or model
-        if n in budgets:
-            figures.append(held_out_figures(model, test))
+        for _ in range(per_visit):  # a labeler labels a few candidates of a scene, then opens the next
+            scores = pool.heuristic if model is None else model.decision_function(pool.X)
+            pick = next_by_strategy(strategy, scores, labeled[pool.name], rng=rng, reference=pool.heuristic)
+            if pick is None or n >= budgets[-1]:
+                break
+            labeled[pool.name][pick] = True
+            n += 1
+            if n % refit_every == 0:
+                model = refit(train, labeled) or model
+            if n in budgets:
+                figures.append(held_out_figures(model, test))
     return figures
 
 
@@ -159,7 +159,8 @@ def main(
     build_dir: Path = DEFAULT_BUILD_DIR,
     budgets: tuple[int, ...] = (10, 20, 40, 80, 160, 320),
     refit_every: int = 10,
-    repeats: int = 3,
+    per_visit: int = 10,
+    repeats: int = 5,
     plot: Path = REPO / "docs" / "label_efficiency.png",
 ) -> None:
     """Held-out NDCG@10 and top-1 success against labels, for suggested, greedy and random order.
@@ -168,6 +169,7 @@ def main(
         build_dir: the default-model build (scenes' plans and sim results).
         budgets: label counts at which the held-out figures are taken.
         refit_every: the ranker refits after this many labels.
+        per_visit: labels given to a scene before the next one is opened.
         repeats: seeds of the scene visiting order (and of the random strategy).
         plot: where the PNG goes.
     """
@@ -181,7 +183,7 @@ def main(
     print(f"heuristic (no labels): NDCG@10 {heuristic[0]:.3f}, top-1 success {heuristic[1]:.3f}")
     results = {}
     for strategy in STRATEGIES:
-        runs = [run_strategy(strategy, train, test, budget_list, refit_every, seed) for seed in range(repeats)]
+        runs = [run_strategy(strategy, train, test, budget_list, refit_every, seed, per_visit) for seed in range(repeats)]
         results[strategy] = np.mean(np.asarray(runs), axis=0)
     print("\n| labels | " + " | ".join(f"{s} NDCG@10 | {s} top-1" for s in STRATEGIES) + " |")
     print("|---|" + "---|---|" * len(STRATEGIES))
@@ -189,7 +191,7 @@ def main(
         cells = " | ".join(f"{results[s][b, 0]:.3f} | {results[s][b, 1]:.3f}" for s in STRATEGIES)
         print(f"| {budget} | {cells} |")
     final_random = results["random"][-1]
-    for strategy in ("suggested", "greedy"):
+    for strategy in STRATEGIES[:-1]:
         for column, name in ((0, "NDCG@10"), (1, "top-1 success")):
             reached = [budget_list[b] for b in range(len(budget_list)) if results[strategy][b, column] >= final_random[column]]
             when = f"{reached[0]} labels" if reached else "not within the budget"

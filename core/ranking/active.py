@@ -1,16 +1,20 @@
-"""Which candidate to label next: the one the ranker is least sure of among its top picks.
+"""Which candidate to label next: one the ranker's top picks are unsure of.
 
 The *suggested* order of the browser's "After a label" choice (issue 11 §4). NDCG@10
 only counts the first ten places, and the first place is the grasp that gets executed,
-so a label is worth most where the ranker's top of the list is undecided. Among the
-``top_k`` best-scored unlabeled candidates, we suggest the one whose score is closest
-to a rank neighbour's (the smallest *margin*): there the ranker cannot tell which of
-two grasps goes first, and one label settles it. Ties go to the better-ranked one.
+so a label is worth most at the ranker's top of the list. Two ways to find the unsure
+one among the ``top_k`` best-scored unlabeled candidates are here:
 
-Why margin and not disagreement with the heuristic or the sim: margin needs nothing but
-the ranker's own scores, so it works on any planner and on real scenes without a
-simulator; ``benchmarks/bench_label_efficiency.py`` measures it against random order and
-against "the top unlabeled" (greedy) on sim-labeled scenes.
+- :func:`most_disputed` (``disagree``, what the browser suggests): the one the
+  planner's heuristic ranks most differently from the ranker. Before the first refit
+  the ranker *is* the heuristic, so it is the best unlabeled one.
+- :func:`suggest_next` (``suggested`` here, by margin): the one whose score is closest
+  to a rank neighbour's.
+
+``benchmarks/bench_label_efficiency.py`` measured both against the best unlabeled
+(greedy) and random order on the sim-labeled ``make model`` scenes (docs/label_efficiency.md):
+disagreement was at least the margin rule's NDCG@10 and top-1 success from 40 labels on,
+so the browser uses it. Neither beat random order there (the table says so).
 """
 
 from __future__ import annotations
@@ -19,7 +23,7 @@ import numpy as np
 import numpy.typing as npt
 
 SUGGEST_TOP_K = 10  # NDCG@10's cut-off (seed 001 §3.5)
-STRATEGIES = ("suggested", "greedy", "random")
+STRATEGIES = ("suggested", "disagree", "greedy", "random")
 
 
 def score_margins(scores: npt.ArrayLike) -> npt.NDArray[np.float64]:
@@ -79,6 +83,50 @@ def suggest_next(
     return int(best_first[np.argmin(margins[best_first])])  # argmin takes the first (best-ranked) tie
 
 
+def rank_positions(scores: npt.ArrayLike) -> npt.NDArray[np.int64]:
+    """(N,) each candidate's place in the descending order of ``scores`` (0 = best; NaN last, ties stable)."""
+    scores = np.nan_to_num(np.asarray(scores, dtype=np.float64), nan=-np.inf)
+    positions = np.empty(scores.shape[0], dtype=np.int64)
+    positions[np.argsort(-scores, kind="stable")] = np.arange(scores.shape[0])
+    return positions
+
+
+def most_disputed(
+    scores: npt.ArrayLike,
+    reference: npt.ArrayLike,
+    labeled: npt.ArrayLike,
+    eligible: npt.ArrayLike | None = None,
+    top_k: int = SUGGEST_TOP_K,
+) -> int | None:
+    """Among the ``top_k`` best unlabeled by ``scores``, the one ``reference`` ranks most differently.
+
+    The rank places are taken among the eligible candidates; ties of the disagreement go
+    to the better-ranked one (so with ``reference == scores`` this is the best unlabeled).
+
+    Args:
+        scores: (N,) the ranker's scores.
+        reference: (N,) another opinion (the planner's heuristic score).
+        labeled: (N,) bool, already labeled.
+        eligible: (N,) bool, may be suggested; None = all.
+        top_k: how many of the best unlabeled are considered.
+    """
+    scores = np.asarray(scores, dtype=np.float64)
+    reference = np.asarray(reference, dtype=np.float64)
+    labeled = np.asarray(labeled, dtype=bool)
+    eligible = np.ones(scores.shape[0], dtype=bool) if eligible is None else np.asarray(eligible, dtype=bool)
+    if reference.shape != scores.shape or labeled.shape != scores.shape or eligible.shape != scores.shape:
+        raise ValueError(f"most_disputed: expected (N,) arrays, got {scores.shape}, {reference.shape}, "
+                         f"{labeled.shape}, {eligible.shape}")
+    pool = np.flatnonzero(eligible)
+    own, other = rank_positions(scores[pool]), rank_positions(reference[pool])
+    open_ = np.flatnonzero(~labeled[pool])
+    if open_.size == 0:
+        return None
+    best_first = open_[np.argsort(own[open_], kind="stable")][:top_k]
+    gap = np.abs(own[best_first] - other[best_first])
+    return int(pool[best_first[np.argmax(gap)]])  # argmax takes the first (best-ranked) tie
+
+
 def next_by_strategy(
     strategy: str,
     scores: npt.ArrayLike,
@@ -86,10 +134,16 @@ def next_by_strategy(
     eligible: npt.ArrayLike | None = None,
     rng: np.random.Generator | None = None,
     top_k: int = SUGGEST_TOP_K,
+    reference: npt.ArrayLike | None = None,
 ) -> int | None:
-    """The next candidate by ``suggested`` (:func:`suggest_next`), ``greedy`` (the best unlabeled) or ``random``."""
+    """The next candidate by ``suggested`` (:func:`suggest_next`), ``disagree`` (:func:`most_disputed`
+    against ``reference``), ``greedy`` (the best unlabeled) or ``random``."""
     if strategy == "suggested":
         return suggest_next(scores, labeled, eligible, top_k)
+    if strategy == "disagree":
+        if reference is None:
+            raise ValueError("reference: the disagree strategy needs the reference scores")
+        return most_disputed(scores, reference, labeled, eligible, top_k)
     if strategy == "greedy":
         return suggest_next(scores, labeled, eligible, top_k=1)
     if strategy == "random":

@@ -1,6 +1,6 @@
 """"After a label: suggested" end to end (issue 11 §4): a real in-process server and a raw websocket
-client; after each label the selection is the closest call of the session's (then the live
-ranker's) scores, and the live ranker refits after 10 labels without blocking labeling."""
+client; after each label the selection is the candidate the heuristic disputes most among the
+session's (then the live ranker's) top 10, and the live ranker refits after 10 labels without blocking labeling."""
 
 from __future__ import annotations
 
@@ -14,7 +14,7 @@ from app.config import PlannerDefaults, ServeConfig
 from app.scene_view import ViewStyle
 from app.server import GraspLabApp
 from core.grasps import Prefilter
-from core.ranking.active import suggest_next
+from core.ranking.active import most_disputed
 from tests.app.browser import free_port
 from tests.app.raw_client import RawViserClient, run_async
 from tests.app.test_label_order import idle, wait_until
@@ -24,10 +24,10 @@ SAMPLE = 200
 
 
 def expected_next(session, scores) -> int | None:
-    """The oracle: suggest_next on the session's arrays (shown, prefilter OK, unlabeled)."""
+    """The oracle: most_disputed against the heuristic on the session's arrays (shown, prefilter OK, unlabeled)."""
     state = session.state
     eligible = state.mask & (state.grasps.prefilter == Prefilter.OK)
-    return suggest_next(scores, state.labels != UNLABELED, eligible)
+    return most_disputed(scores, state.grasps.quality, state.labels != UNLABELED, eligible)
 
 
 def test_suggested_selects_the_closest_call_then_follows_the_live_ranker(tmp_path: Path) -> None:

@@ -45,3 +45,26 @@ def test_greedy_and_random_and_bad_input():
     with pytest.raises(ValueError, match=r"expected \(N,\)"):
         suggest_next(scores, labeled[:2])
     assert suggest_next([np.nan, 1.0], [False, False], top_k=1) == 1  # NaN ranks last
+
+
+def test_most_disputed_matches_a_brute_force_oracle():
+    from core.ranking.active import most_disputed
+
+    rng = np.random.default_rng(3)
+    for _ in range(50):
+        n = int(rng.integers(1, 30))
+        scores, reference = rng.normal(size=n).round(1), rng.normal(size=n).round(1)
+        labeled, eligible = rng.random(n) < 0.3, rng.random(n) < 0.8
+        pool = [i for i in range(n) if eligible[i]]
+
+        def place(values, i, pool=pool):  # stable descending rank among the pool
+            return sum(values[j] > values[i] or (values[j] == values[i] and j < i) for j in pool)
+
+        open_ = sorted((i for i in pool if not labeled[i]), key=lambda i: place(scores, i))[:10]
+        expected = None
+        for i in open_:  # the first (best-ranked) of the largest disagreement
+            if expected is None or abs(place(scores, i) - place(reference, i)) > abs(
+                place(scores, expected) - place(reference, expected)
+            ):
+                expected = i
+        assert most_disputed(scores, reference, labeled, eligible) == expected
