@@ -27,5 +27,7 @@ graph has no cycle. One job per module:
 - ``markup``: file text escaped for viser's markdown.
 - Drawing and view rules: ``scene_view``, ``candidates_view``, ``replay``, ``plots``,
   ``convert`` (viser side); ``view_model``, ``colormap``, ``inspector_text`` (pure).
+- ``contributions``: a candidate's score split into its features' (or the heuristic's terms')
+  contributions, for the inspector and ``plan --explain``.
 - ``cli`` and ``commands/``: the ``grasplab`` command line.
 """
