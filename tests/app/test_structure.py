@@ -15,7 +15,7 @@ from app import intents
 from app.session import Session
 
 APP = Path(app.__file__).parent
-NO_VIEWER = ("cache", "config", "events", "intents", "markup", "permissions", "records", "services", "state",
+NO_VIEWER = ("cache", "config", "contributions", "events", "intents", "markup", "permissions", "records", "services", "state",
              "validate", "view_model", "colormap", "inspector_text")
 WRITE_OR_COST = {  # the intents that need more than VIEW (issue 12 §2)
     intents.Replan, intents.Label, intents.ClearLabel, intents.Undo, intents.Redo, intents.Prelabel,
