@@ -22,6 +22,15 @@ __all__ = ["DEFAULT_PORT", "LOCALHOST", "GraspLabApp", "PlannerBounds", "Planner
 logger = logging.getLogger("grasplab.app")
 
 
+def _warm_hand_meshes() -> None:
+    from app.candidates_view import panda_hand_parts
+
+    try:
+        panda_hand_parts()
+    except Exception:  # the first selection loads them again and reports the error
+        logger.warning("could not load the Panda hand meshes", exc_info=True)
+
+
 class GraspLabApp:
     """Owns the viser server and the per-client sessions."""
 
@@ -36,6 +45,8 @@ class GraspLabApp:
             self.services.close()
             raise
         self.hub = Hub()
+        # The selected candidate is drawn as the Panda hand: load its meshes (~1 s) before anyone selects.
+        threading.Thread(target=_warm_hand_meshes, name="grasplab-hand-meshes", daemon=True).start()
         self.gate = TokenGate(config.labeling_token, config.labelers)
         self.sessions: dict[int, Session] = {}
         self._sessions_lock = threading.Lock()
