@@ -7,7 +7,10 @@ GUI shows (e.g. a click on a disabled button sent straight down the websocket).
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import time
+from collections.abc import Iterator
+from pathlib import Path
 from typing import Any
 
 import msgspec
@@ -72,6 +75,15 @@ class RawViserClient:
             for message in decode_frame(data):
                 self._read(message)
 
+    async def wait_until(self, predicate, timeout: float = 120.0, poll: float = 0.2) -> None:
+        """Keep reading the server's frames (as a browser would) until ``predicate()`` holds."""
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if predicate():
+                return
+            await self.collect(poll)
+        raise AssertionError("condition not reached in time")
+
     def _read(self, message: dict[str, Any]) -> None:
         props = message.get("props")
         kind = message.get("type", "")
@@ -135,3 +147,22 @@ def run_async(coroutine_function) -> None:
     thread.join()
     if errors:
         raise errors[0]
+
+
+@contextlib.contextmanager
+def served_app(folder: Path, scene: str = "single_000", sample: int = 200, max_points: int = 3000) -> Iterator[Any]:
+    """A real in-process GraspLab server on a free port, its label store in ``folder``; closed on exit."""
+    from app.config import PlannerDefaults, ServeConfig
+    from app.scene_view import ViewStyle
+    from app.server import GraspLabApp
+    from tests.app.browser import free_port
+
+    config = ServeConfig(
+        scene=scene, port=free_port(), db=Path(folder) / "labels.sqlite", style=ViewStyle(max_points=max_points),
+        planner=PlannerDefaults(sample_size=sample),
+    )
+    app = GraspLabApp(config)
+    try:
+        yield app
+    finally:
+        app.close()

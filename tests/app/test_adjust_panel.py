@@ -19,14 +19,11 @@ from app.adjust_view import (
     path_segments,
     terms_table,
 )
-from app.config import PlannerDefaults, ServeConfig
-from app.scene_view import ViewStyle
 from app.server import GraspLabApp
 from app.state import ClientState, color_options
 from core.grasps import GripperSpec
 from core.planners.adjust import COST_TERMS, TERM_FEATURES, box_model
-from tests.app.browser import free_port
-from tests.app.raw_client import RawViserClient, run_async
+from tests.app.raw_client import RawViserClient, run_async, served_app
 from tests.utils import box_scene
 
 
@@ -98,26 +95,10 @@ def test_colour_options_offer_each_term_once_a_run_exists():
 
 @pytest.fixture
 def app(tmp_path: Path):
-    config = ServeConfig(
-        scene="single_000", port=free_port(), db=tmp_path / "labels.sqlite", style=ViewStyle(max_points=3000),
-        planner=PlannerDefaults(sample_size=200),
-    )
-    app = GraspLabApp(config)
-    try:
+    with served_app(tmp_path) as app:
         yield app
-    finally:
-        app.close()
 
 
-async def wait_until(client: RawViserClient, predicate, timeout: float = 120.0) -> None:
-    import time
-
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if predicate():
-            return
-        await client.collect(0.2)
-    raise AssertionError("condition not reached in time")
 
 
 def test_the_adjust_toggle_adjusts_colours_and_draws_the_selected_candidate(app: GraspLabApp) -> None:
@@ -126,33 +107,33 @@ def test_the_adjust_toggle_adjusts_colours_and_draws_the_selected_candidate(app:
     async def run() -> None:
         async with contextlib.AsyncExitStack() as stack:
             client = await stack.enter_async_context(RawViserClient(url))
-            await wait_until(client, lambda: len(app.sessions) == 1)
+            await client.wait_until(lambda: len(app.sessions) == 1)
             session = next(iter(app.sessions.values()))
-            await wait_until(client, lambda: session.state.grasps is not None and "Adjust" in client.components)
+            await client.wait_until(lambda: session.state.grasps is not None and "Adjust" in client.components)
             n = len(client.notifications)
             await client.update("Adjust", "sideways")  # not offered: refused, state kept
-            await wait_until(client, lambda: len(client.notifications) > n)
+            await client.wait_until(lambda: len(client.notifications) > n)
             assert session.state.adjust == "off"
             await client.update("Adjust", "local")
-            await wait_until(client, lambda: session.state.adjusted is not None)
+            await client.wait_until(lambda: session.state.adjusted is not None)
             run_ = session.state.adjusted
             assert run_.search == "local" and run_.view == VIEW_SCENE and len(run_.results) == 10
             assert set(TERM_FEATURES) <= set(color_options(session.state))
             await client.update("Colour by", "adjust_centroid_error")
-            await wait_until(client, lambda: session.state.color_by == "adjust_centroid_error")
+            await client.wait_until(lambda: session.state.color_by == "adjust_centroid_error")
             best = int(session.state.grasps.order()[0])
             await client.update("Key", str(session.state.grasps.keys[best]))
             await client.update("Jump to key", True)
-            await wait_until(client, lambda: session.state.selected == best)
-            await wait_until(client, lambda: len(session.adjust._nodes) >= 4)
+            await client.wait_until(lambda: session.state.selected == best)
+            await client.wait_until(lambda: len(session.adjust._nodes) >= 4)
             names = {node.name for node in session.adjust._nodes}
             assert {"/adjust/original", "/adjust/adjusted", "/adjust/path", "/adjust/cloud"} <= names
-            await wait_until(client, lambda: any("| point\\_cost |" in c for c in client.contents.values()))
+            await client.wait_until(lambda: any("| point\\_cost |" in c for c in client.contents.values()))
             await client.update("Adjust on", VIEW_HAND)  # the near-field view, rendered in a sim worker
-            await wait_until(client, lambda: session.state.adjusted is not None and session.state.adjusted.view == VIEW_HAND)
+            await client.wait_until(lambda: session.state.adjusted is not None and session.state.adjusted.view == VIEW_HAND)
             assert len(session.state.adjusted.results) == 10
-            await wait_until(client, lambda: any("hand camera" in c for c in client.contents.values()))
+            await client.wait_until(lambda: any("hand camera" in c for c in client.contents.values()))
             await client.update("Adjust", "off")
-            await wait_until(client, lambda: session.state.adjusted is None and not session.adjust._nodes)
+            await client.wait_until(lambda: session.state.adjusted is None and not session.adjust._nodes)
 
     run_async(run)

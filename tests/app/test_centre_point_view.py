@@ -4,7 +4,6 @@ selected candidate, computed from the candidate and drawn through a real server.
 from __future__ import annotations
 
 import contextlib
-import time
 from pathlib import Path
 
 import numpy as np
@@ -93,26 +92,19 @@ def test_selecting_a_centre_point_candidate_draws_its_plane(app: GraspLabApp) ->
         async with contextlib.AsyncExitStack() as stack:
             client = await stack.enter_async_context(RawViserClient(url))
 
-            async def wait_until(predicate, timeout: float = 120.0) -> None:
-                deadline = time.monotonic() + timeout
-                while time.monotonic() < deadline:
-                    if predicate():
-                        return
-                    await client.collect(0.2)
-                raise AssertionError("condition not reached in time")
 
-            await wait_until(lambda: len(app.sessions) == 1)
+            await client.wait_until(lambda: len(app.sessions) == 1)
             session = next(iter(app.sessions.values()))
-            await wait_until(lambda: session.state.grasps is not None)
+            await client.wait_until(lambda: session.state.grasps is not None)
             # The browser's Planner panel does not offer centre_point yet (issue 14), so the overlay
             # is driven as Session._select drives it, through the session's queue.
             session._later(lambda: session.centre_point.show(centre_point_parts(grasps, 0)))
-            await wait_until(lambda: len(session.centre_point._nodes) == 4)
+            await client.wait_until(lambda: len(session.centre_point._nodes) == 4)
             names = {node.name for node in session.centre_point._nodes}
             assert names == {"/centre_point/centre", "/centre_point/normal", "/centre_point/plane", "/centre_point/abc"}
-            await wait_until(lambda: any("plane tilt" in c for c in client.contents.values()))
+            await client.wait_until(lambda: any("plane tilt" in c for c in client.contents.values()))
             session._later(lambda: session.centre_point.show(None))
-            await wait_until(lambda: not session.centre_point._nodes)
+            await client.wait_until(lambda: not session.centre_point._nodes)
 
     run_async(run)
 
@@ -124,23 +116,16 @@ def test_the_planner_panel_plans_centre_points_and_a_selection_draws_them(app: G
         async with contextlib.AsyncExitStack() as stack:
             client = await stack.enter_async_context(RawViserClient(url))
 
-            async def wait_until(predicate, timeout: float = 120.0) -> None:
-                deadline = time.monotonic() + timeout
-                while time.monotonic() < deadline:
-                    if predicate():
-                        return
-                    await client.collect(0.2)
-                raise AssertionError("condition not reached in time")
 
-            await wait_until(lambda: len(app.sessions) == 1)
+            await client.wait_until(lambda: len(app.sessions) == 1)
             session = next(iter(app.sessions.values()))
-            await wait_until(lambda: session.state.grasps is not None and "Planner" in client.components)
+            await client.wait_until(lambda: session.state.grasps is not None and "Planner" in client.components)
             await client.update("Planner", "centre_point")
-            await wait_until(lambda: session.state.grasps is not None and session.state.grasps.planner == "centre_point")
+            await client.wait_until(lambda: session.state.grasps is not None and session.state.grasps.planner == "centre_point")
             key = str(session.state.grasps.keys[session.state.grasps.order()[0]])
             await client.update("Key", key)
             await client.update("Jump to key", True)
-            await wait_until(lambda: len(session.centre_point._nodes) >= 3)
+            await client.wait_until(lambda: len(session.centre_point._nodes) >= 3)
             assert "/centre_point/plane" in {node.name for node in session.centre_point._nodes}
 
     run_async(run)

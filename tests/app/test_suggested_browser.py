@@ -10,14 +10,10 @@ from pathlib import Path
 import numpy as np
 
 from app.colormap import UNLABELED
-from app.config import PlannerDefaults, ServeConfig
-from app.scene_view import ViewStyle
-from app.server import GraspLabApp
 from core.grasps import Prefilter
 from core.ranking.active import most_disputed
-from tests.app.browser import free_port
-from tests.app.raw_client import RawViserClient, run_async
-from tests.app.test_label_order import idle, wait_until
+from tests.app.raw_client import RawViserClient, run_async, served_app
+from tests.app.test_label_order import idle
 
 SCENE = "single_000"
 SAMPLE = 200
@@ -30,36 +26,31 @@ def expected_next(session, scores) -> int | None:
     return most_disputed(scores, state.grasps.quality, state.labels != UNLABELED, eligible)
 
 
-def test_suggested_selects_the_closest_call_then_follows_the_live_ranker(tmp_path: Path) -> None:
-    config = ServeConfig(
-        scene=SCENE, port=free_port(), db=tmp_path / "labels.sqlite", style=ViewStyle(max_points=3000),
-        planner=PlannerDefaults(sample_size=SAMPLE),
-    )
-    app = GraspLabApp(config)
-    try:
+def test_suggested_selects_the_most_disputed_then_follows_the_live_ranker(tmp_path: Path) -> None:
+    with served_app(tmp_path, SCENE, SAMPLE) as app:
         async def run() -> None:
             async with contextlib.AsyncExitStack() as stack:
                 client = await stack.enter_async_context(RawViserClient(f"http://127.0.0.1:{app.port}"))
-                await wait_until(client, lambda: len(app.sessions) == 1)
+                await client.wait_until(lambda: len(app.sessions) == 1)
                 session = next(iter(app.sessions.values()))
-                await wait_until(client, lambda: session.state.grasps is not None and "Your name" in client.components)
+                await client.wait_until(lambda: session.state.grasps is not None and "Your name" in client.components)
                 await client.update("Your name", "suggester")
                 await client.update("Start labeling", True)
-                await wait_until(client, lambda: session.state.labeler == "suggester")
+                await client.wait_until(lambda: session.state.labeler == "suggester")
                 await client.update("After a label", "suggested")
-                await wait_until(client, lambda: session.state.advance == "suggested")
+                await client.wait_until(lambda: session.state.advance == "suggested")
                 await client.trigger("Next candidate")
-                await wait_until(client, lambda: session.state.selected is not None and idle(session))
+                await client.wait_until(lambda: session.state.selected is not None and idle(session))
                 live = app.services.live
                 for n in range(live.every):
                     await client.trigger("Label 2 (perfect)" if n % 2 else "Label 0 (bad)")
-                    await wait_until(client, lambda n=n: int(np.sum(session.state.labels != UNLABELED)) == n + 1
+                    await client.wait_until(lambda n=n: int(np.sum(session.state.labels != UNLABELED)) == n + 1
                                      and idle(session))
                     if live.current is None:  # before the first refit: the session's own scores
                         assert session.state.selected == expected_next(session, session.state.grasps.scores)
                 assert live.wait(240) and live.current is not None and live.current.n_labels == live.every
                 await client.trigger("Label 2 (perfect)")
-                await wait_until(client, lambda: int(np.sum(session.state.labels != UNLABELED)) == live.every + 1
+                await client.wait_until(lambda: int(np.sum(session.state.labels != UNLABELED)) == live.every + 1
                                  and idle(session))
                 live_scores = app.services.live_scores(session.state.grasps)
                 assert live_scores is not None
@@ -67,5 +58,3 @@ def test_suggested_selects_the_closest_call_then_follows_the_live_ranker(tmp_pat
                 assert session.state.labels[session.state.selected] == UNLABELED
 
         run_async(run)
-    finally:
-        app.close()
