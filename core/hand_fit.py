@@ -224,17 +224,22 @@ def fit_hand(
 
     T = T_base.copy()
     T[:, :3, 3] += depth[:, None] * R[:, :, 2]
-    tcp = np.stack([x, y, z_base - depth[cand]])
+    z_tcp = z_base - depth[cand]
     half_c = half[cand]
-    in_fingers, in_palm = inside_hand(tcp, half_c, hand, config.pregrasp_distance)
-    swept = np.bincount(cand[in_fingers | in_palm], minlength=n).astype(np.int64)
-    in_fingers, in_palm = inside_hand(tcp, half_c, hand, config.pregrasp_distance, config.enlarge)
-    enlarged = np.bincount(cand[in_fingers | in_palm], minlength=n).astype(np.int64)
+    # The volume at rest lies inside the enlarged one (each bound only moves outward), so
+    # the points inside it are looked for among the enlarged volume's alone.
+    in_fingers, in_palm = inside_hand((x, y, z_tcp), half_c, hand, config.pregrasp_distance, config.enlarge)
+    near = np.flatnonzero(in_fingers | in_palm)
+    enlarged = np.bincount(cand[near], minlength=n).astype(np.int64)
+    in_fingers, in_palm = inside_hand(
+        (x[near], y[near], z_tcp[near]), half_c[near], hand, config.pregrasp_distance
+    )
+    swept = np.bincount(cand[near[in_fingers | in_palm]], minlength=n).astype(np.int64)
 
     cap = config.margin_cap
     margin = np.minimum(nearest[chosen, :, rows] - (half[:, None] + hand.finger_thickness), cap)
-    gap = tcp[2, palm_rows] - palm_bottom
-    under_palm = tcp[2, palm_rows] >= palm_top
+    gap = z_tcp[palm_rows] - palm_bottom
+    under_palm = z_tcp[palm_rows] >= palm_top
     palm_margin = np.minimum(_segment_min(gap, palm_cand, under_palm, n), cap)
     return HandFit(
         T_world_grasp=T,

@@ -59,6 +59,11 @@ YAW_BINS = 6
 RADIUS_BIN = 1.15  # cube sizes within this ratio share one tree query
 TOLERANCE = 1e-9  # m
 SCALE_RATIO = 1.4  # the trees' axis scales are whole powers of this (few distinct trees)
+# Leaf sizes of the cloud's trees and of each query's tree of cube centres: large cloud
+# leaves and small probe leaves are the cheapest dual traversal (measured on pile_000:
+# about 10 % less CPU than 16 and 16). They change the work, never the pairs found.
+CLOUD_LEAF = 64
+PROBE_LEAF = 8
 
 
 @dataclass(frozen=True)
@@ -210,7 +215,7 @@ class CloudIndex:
         if key not in self._trees:
             turned = self.points @ yaw_rotation(self.bin_angle(yaw_bin))  # p @ Rz = Rz(-a) p
             turned *= np.asarray(scale)
-            self._trees[key] = cKDTree(turned, balanced_tree=False, compact_nodes=False)
+            self._trees[key] = cKDTree(turned, leafsize=CLOUD_LEAF, balanced_tree=False, compact_nodes=False)
         return self._trees[key]
 
 
@@ -351,7 +356,7 @@ def gather(
         bounds = np.flatnonzero(np.diff(key[order])) + 1
         for chosen in np.split(order, bounds):
             scale = (1.0, float(stretch[chosen[0], 0]), float(stretch[chosen[0], 1]))
-            probes = cKDTree(turned[chosen] * np.asarray(scale))
+            probes = cKDTree(turned[chosen] * np.asarray(scale), leafsize=PROBE_LEAF)
             pairs = probes.sparse_distance_matrix(
                 index.tree(int(yaw_bin[cand[chosen[0]]]), scale), float(radius[chosen].max()), p=np.inf,
                 output_type="ndarray",
@@ -460,7 +465,7 @@ def inside_any(
 
 
 def inside_hand(
-    xyz: npt.NDArray[np.float64],
+    xyz: npt.NDArray[np.float64] | tuple[npt.NDArray[np.float64], ...],
     half_opening: npt.NDArray[np.float64],
     hand: GripperSpec,
     pregrasp_distance: float,
@@ -469,7 +474,7 @@ def inside_hand(
     """Which points are inside the swept fingers and the swept palm (:func:`hand_boxes`).
 
     Args:
-        xyz: (3, K) points in their candidates' grasp frames, m.
+        xyz: (3, K) points in their candidates' grasp frames (or the three (K,) rows), m.
         half_opening: (K,) half the opening of each point's candidate, m.
         hand: the hand.
         pregrasp_distance: sweep length, m.
