@@ -160,7 +160,10 @@ def panda_hand_parts() -> HandParts:
                     mesh.apply_transform(shift @ transform)
                     meshes.append(mesh)
             parts[link] = trimesh.util.concatenate(meshes) if meshes else trimesh.Trimesh()
-        _HAND_PARTS = HandParts(parts["panda_hand"], parts["panda_leftfinger"], parts["panda_rightfinger"])
+        # The hand body is near convex: its hull (~1.5k faces instead of ~20k vertices) keeps the
+        # selection light to draw in software WebGL.
+        palm = parts["panda_hand"].convex_hull if len(parts["panda_hand"].faces) else parts["panda_hand"]
+        _HAND_PARTS = HandParts(palm, parts["panda_leftfinger"], parts["panda_rightfinger"])
     return _HAND_PARTS
 
 
