@@ -1,0 +1,72 @@
+"""The KD-tree gather of core.sweep against a brute-force per-candidate neighbour list."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from core.sweep import CloudIndex, gather, to_grasp_frames
+
+
+def _random_frames(rng: np.random.Generator, n: int, top_down: bool) -> np.ndarray:
+    T = np.tile(np.eye(4), (n, 1, 1))
+    for k in range(n):
+        if top_down:
+            yaw = rng.uniform(0, 2 * np.pi)
+            c, s = np.cos(yaw), np.sin(yaw)
+            T[k, :3, :3] = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]]) @ np.diag([1.0, -1.0, -1.0])
+        else:
+            q, r = np.linalg.qr(rng.normal(size=(3, 3)))
+            q = q * np.sign(np.diag(r))
+            T[k, :3, :3] = q if np.linalg.det(q) > 0 else -q
+        T[k, :3, 3] = rng.uniform(-0.06, 0.06, 3)
+    return T
+
+
+def _brute_force(index: CloudIndex, T: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> set[tuple[int, int]]:
+    """Every (candidate, point) with the point inside any of the candidate's boxes, one candidate at a time."""
+    found = set()
+    every = np.arange(len(index))
+    for n in range(T.shape[0]):
+        xyz = to_grasp_frames(index, T, np.full(len(index), n), every)
+        inside = np.zeros(len(index), dtype=bool)
+        for b in range(lo.shape[1]):
+            inside |= np.all((xyz >= lo[n, b][:, None]) & (xyz <= hi[n, b][:, None]), axis=0)
+        found.update((n, int(m)) for m in np.flatnonzero(inside))
+    return found
+
+
+@pytest.mark.parametrize("seed", range(4))
+@pytest.mark.parametrize("top_down", [True, False])
+@pytest.mark.parametrize("cell", [0.25, 0.02])  # one cell per box, and boxes cut into several cells
+def test_gather_owns_each_point_inside_a_candidates_boxes_exactly_once(seed: int, top_down: bool, cell: float) -> None:
+    rng = np.random.default_rng(seed)
+    n = 30
+    T = _random_frames(rng, n, top_down)
+    near = T[rng.integers(0, n, 300), :3, 3] + rng.normal(scale=0.03, size=(300, 3))
+    points = np.concatenate([rng.uniform(-0.12, 0.12, (300, 3)), near])
+    index = CloudIndex(points)
+    # Two overlapping boxes of random sizes per candidate (a point in both is owned by box 0),
+    # and one empty box (hi < lo) in a few candidates.
+    lo = rng.uniform(-0.05, 0.0, (n, 2, 3))
+    hi = lo + rng.uniform(0.005, 0.06, (n, 2, 3))
+    hi[:3, 1, 0] = lo[:3, 1, 0] - 0.01
+    got = gather(index, T, lo, hi, cell)
+
+    owned = list(zip(got.cand[got.owned].tolist(), got.point[got.owned].tolist()))
+    expected = _brute_force(index, T, lo, hi)
+    assert len(owned) == len(set(owned)), "a point is owned twice by one candidate"
+    assert set(owned) == expected
+    assert len(expected) > 100
+    # The gathered grasp-frame points are the cloud's, transformed exactly as to_grasp_frames does.
+    np.testing.assert_array_equal(got.xyz, to_grasp_frames(index, T, got.cand, got.point))
+    local = np.einsum("kji,kj->ik", T[got.cand, :3, :3], points[got.point] - T[got.cand, :3, 3])
+    np.testing.assert_allclose(got.xyz, local, atol=1e-12)
+
+
+def test_gather_of_an_empty_cloud_or_no_candidates_is_empty() -> None:
+    T = np.eye(4)[None]
+    lo, hi = np.full((1, 1, 3), -0.01), np.full((1, 1, 3), 0.01)
+    assert len(gather(CloudIndex(np.zeros((0, 3))), T, lo, hi, 0.25)) == 0
+    assert len(gather(CloudIndex(np.zeros((5, 3))), T[:0], lo[:0], hi[:0], 0.25)) == 0
+    assert len(gather(CloudIndex(np.zeros((5, 3))), T, lo, hi, 0.25)) == 5
