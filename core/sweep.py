@@ -56,7 +56,7 @@ CLOUD_STRIDE = 4  # pixel stride of the checked cloud: 4 px is 3.2 mm at 0.6 m
 FINGER_CELL = 0.080  # m, above a finger region's sides (about 27 x 50 x 65 mm)
 PALM_CELL = 0.250  # m, above the palm region's (about 70 x 215 x 215 mm)
 YAW_BINS = 6
-RADIUS_BIN = 1.15  # cube sizes within this ratio share one tree query
+RADIUS_BIN = 1.5  # cube sizes within this ratio share one tree query (each cell then keeps its own)
 TOLERANCE = 1e-9  # m
 SCALE_RATIO = 1.4  # the trees' axis scales are whole powers of this (few distinct trees)
 # Leaf sizes of the cloud's trees and of each query's tree of cube centres: large cloud
@@ -361,11 +361,16 @@ def gather(
                 index.tree(int(yaw_bin[cand[chosen[0]]]), scale), float(radius[chosen].max()), p=np.inf,
                 output_type="ndarray",
             )
-            hit = chosen[pairs["i"]]
+            # The query's cube is the group's largest; each cell's own cube (its radius) already
+            # holds every point of the cell, so the pairs beyond it are dropped before the exact
+            # tests (a cheap cut of the group's over-fetch; the owned pairs are the same).
+            probe = pairs["i"]
+            mine = pairs["v"] <= radius[chosen][probe]
+            hit = chosen[probe[mine]]
             cand_parts.append(cand[hit])
             cell_parts.append(cell_id[hit])
             box_parts.append(np.full(hit.shape[0], b, dtype=np.int8))
-            point_parts.append(pairs["j"].astype(np.intp))
+            point_parts.append(pairs["j"][mine])
     if not cand_parts:
         return empty
     cand = np.concatenate(cand_parts).astype(np.intp)
