@@ -31,7 +31,8 @@ CONTACT_COLOR = (255, 255, 255)
 APPROACH_COLOR = (255, 140, 0)
 SPHERE_COLOR = (80, 160, 255)
 SPHERE_OPACITY = 0.3
-SELECTED_OPACITY = 0.45  # see the object and the contacts through the full-size hand
+SELECTED_OPACITY = 0.45  # see the object and the contacts through the full-size fingers
+PALM_OPACITY = 0.2  # the hand body is large beside the object: fainter still
 HAND_COLOR = (235, 80, 200)
 APPROACH_LENGTH = 0.10  # m drawn back along -z (the pregrasp side) from the grasp centre
 GLYPH_MATERIAL = "toon3"  # flat bands: the glyphs' colours stay those of the legend
@@ -197,7 +198,7 @@ class SelectedView:
         common = {"color": HAND_COLOR, "opacity": SELECTED_OPACITY, "cast_shadow": False, "receive_shadow": False}
         palm = api.add_mesh_simple(
             f"{SELECTED_ROOT}/hand/palm", vertices=parts.palm.vertices.astype(np.float32),
-            faces=parts.palm.faces.astype(np.int32), **common,
+            faces=parts.palm.faces.astype(np.int32), **{**common, "opacity": PALM_OPACITY},
         )
         self._left = api.add_mesh_simple(
             f"{SELECTED_ROOT}/hand/left", vertices=parts.left.vertices.astype(np.float32),
