@@ -14,8 +14,8 @@ On a shipped pile (``pile_000`` by default), for a seeded sample of 10,000 pairs
    the rank order (``grasps_for_pairs`` + ``GraspSet.order``; target <= 0.35 s), and
    ``plan`` end to end.
 
-Wall times are the best of a few runs; CPU times (all threads) are printed beside
-them because the machine is shared. Prints os.cpu_count() and the load.
+Wall times are the best of a few runs; CPU times (all threads, the least of the same
+runs) are printed beside them because the machine is shared. Prints os.cpu_count() and the load.
 
 Run: ``.venv/bin/python benchmarks/bench_sweep.py [SCENE]``.
 """
@@ -52,14 +52,14 @@ REPEATS = 5  # best of
 
 
 def best_of(function, repeats: int = REPEATS) -> tuple[float, float, object]:
-    """Best wall time, the CPU time of that run, and the last result."""
-    best, best_cpu, result = np.inf, np.nan, None
+    """Best wall time, the least CPU time of the runs (on a loaded machine the two are
+    often different runs), and the last result."""
+    best, best_cpu, result = np.inf, np.inf, None
     for _ in range(repeats):
         start, cpu = time.perf_counter(), time.process_time()
         result = function()
-        elapsed = time.perf_counter() - start
-        if elapsed < best:
-            best, best_cpu = elapsed, time.process_time() - cpu
+        best = min(best, time.perf_counter() - start)
+        best_cpu = min(best_cpu, time.process_time() - cpu)
     return best, best_cpu, result
 
 
