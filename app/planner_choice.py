@@ -21,7 +21,7 @@ from core.grasps import GraspSet, Prefilter
 from core.scene import Scene
 
 EDGE_PAIRS = "edge_pairs"
-PLANNER_OPTIONS = (EDGE_PAIRS, "gpa", "suction", "three_finger", "cluster", "bbox", "centre_point")
+PLANNER_OPTIONS = (EDGE_PAIRS, "gpa", "suction", "three_finger", "cluster", "bbox", "centre_point", "cnn")
 NO_ORDER = "Picking order: edge pairs rank candidates, not objects (choose a GPA planner)."
 
 
