@@ -139,11 +139,17 @@ def test_two_rounds_same_summary_in_process_and_in_a_pool(tmp_path: Path) -> Non
     assert chart is not None and chart.shape[0] > 100
 
 
+GALLERY_SEED = 1
+
+
 @pytest.fixture(scope="module")
 def random_pile_eval(tmp_path_factory: pytest.TempPathFactory) -> tuple[dict[str, Any], Path]:
-    """One floating-hand pile round under the random ranker, 3 attempts at most."""
+    """One floating-hand pile round under the random ranker, 3 attempts at most.
+
+    Seed 1: its first attempt fails (seed 0's pile is now cleared 5 of 5 even by the random ranker).
+    """
     out = tmp_path_factory.mktemp("gallery_eval")
-    config = EvalConfig(kind="pile", rounds=1, seed=0, ranker="random", mode="floating", max_attempts=3)
+    config = EvalConfig(kind="pile", rounds=1, seed=GALLERY_SEED, ranker="random", mode="floating", max_attempts=3)
     return evaluate(config, out), out
 
 
@@ -167,7 +173,8 @@ def test_gallery_has_every_failure_with_its_scene_and_commands(random_pile_eval:
     readme = (gallery / "README.md").read_text()
     for entry in entries:
         scene_path = gallery / entry["scene_file"]
-        assert entry["serve"] == f"grasplab serve --scene {scene_path} --select {entry['key']}"
+        # the plan's seed goes with the key (a key names a candidate of that seed's plan)
+        assert entry["serve"] == f"grasplab serve --scene {scene_path} --select {entry['key']} --seed {GALLERY_SEED}"
         assert entry["serve"] in readme and entry["sentence"] in readme
         scene = load_npz(scene_path)
         assert scene.name == attempts[0]["scene"] and len(scene.objects) == int(
