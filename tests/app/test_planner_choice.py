@@ -83,7 +83,6 @@ def test_the_cup_runs_in_sim_from_the_browser_services(services) -> None:
 def test_the_planner_panel_plans_gpa_and_shows_the_picking_order(tmp_path) -> None:
     """A real server and a bare websocket client: the Planner dropdown, the order, colour-by a GPA metric."""
     import contextlib
-    import time
 
     from app.config import PlannerDefaults
     from app.scene_view import ViewStyle
@@ -95,30 +94,23 @@ def test_the_planner_panel_plans_gpa_and_shows_the_picking_order(tmp_path) -> No
                          style=ViewStyle(max_points=3000), planner=PlannerDefaults(sample_size=100))
     app = GraspLabApp(config)
 
-    async def wait_until(client, predicate, timeout: float = 90.0) -> None:
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            if predicate():
-                return
-            await client.collect(0.2)
-        raise AssertionError("condition not reached in time")
 
     async def run() -> None:
         async with contextlib.AsyncExitStack() as stack:
             client = await stack.enter_async_context(RawViserClient(f"http://127.0.0.1:{app.port}"))
-            await wait_until(client, lambda: len(app.sessions) == 1)
+            await client.wait_until(lambda: len(app.sessions) == 1)
             session = next(iter(app.sessions.values()))
-            await wait_until(client, lambda: session.state.grasps is not None and "Planner" in client.components)
+            await client.wait_until(lambda: session.state.grasps is not None and "Planner" in client.components)
             await client.update("Planner", "gpa")
-            await wait_until(client, lambda: session.state.grasps.planner == "gpa")
-            await wait_until(client, lambda: any(c.startswith("**Picking order**") for c in client.contents.values()))
+            await client.wait_until(lambda: session.state.grasps.planner == "gpa")
+            await client.wait_until(lambda: any(c.startswith("**Picking order**") for c in client.contents.values()))
             order = next(c for c in client.contents.values() if c.startswith("**Picking order**"))
             assert "1. object " in order and "→" in order
             await client.update("Colour by", "d_cog")
-            await wait_until(client, lambda: session.state.color_by == "d_cog")
+            await client.wait_until(lambda: session.state.color_by == "d_cog")
             n = len(client.notifications)
             await client.update("Planner", "nope")  # not offered: refused, state kept
-            await wait_until(client, lambda: len(client.notifications) > n)
+            await client.wait_until(lambda: len(client.notifications) > n)
             assert session.state.planner == "gpa"
 
     try:
