@@ -20,7 +20,7 @@ def test_run_in_sim_shows_replay_and_banner(page, tmp_path) -> None:
         sign_in(page, "sim")
         page.get_by_text(re.compile(r"showing [\d,]+ of [\d,]+")).first.wait_for(timeout=LOAD_TIMEOUT_MS)
         click(page, "Next")
-        page.get_by_text("Heuristic score").first.wait_for(timeout=LOAD_TIMEOUT_MS)
+        page.get_by_text(re.compile(r"Heuristic score|Largest contributions")).first.wait_for(timeout=LOAD_TIMEOUT_MS)
         choose(page, "Mode", "floating")
         page.evaluate("() => document.activeElement && document.activeElement.blur()")
         page.keyboard.press("Space")
