@@ -27,6 +27,7 @@ from app.adjust_view import (
     ADJUST_MODES,
     ADJUST_VIEWS,
     VIEW_HAND,
+    VIEW_SCENE,
     AdjustedRun,
     adjust_keys,
     best_keys,
@@ -1094,6 +1095,12 @@ class Session:
             self.adjust.status("")
             self.adjust.clear()
             return
+        if state.adjust_view == VIEW_HAND and not self._may(Permission.SIM):
+            # The hand camera runs in a sim worker: a client that has since become read-only
+            # (a wrong token, another labeler's name) falls back to the scene cloud.
+            state.adjust_view = VIEW_SCENE
+            self._notify("Adjust on", "The hand camera needs labeling access; adjusting on the scene cloud.", None)
+            self._render_controls()
         name, grasps, search, view = state.grasps_scene, state.grasps, state.adjust, state.adjust_view
         chosen = best_keys(grasps)
         keys = [str(grasps.keys[k]) for k in chosen]

@@ -52,8 +52,8 @@ def serve(
         default_model: without --model, rank with the shipped default model when
             models/default.json ships one (else the heuristic).
         db: the label store (SQLite), created on first use.
-        labeling_token: clients must enter this token to label, train or simulate; others
-            view read-only. Defaults to the GRASPLAB_TOKEN environment variable.
+        labeling_token: clients must enter this token for anything that writes or costs the
+            server (label, train, simulate, re-plan, present, the hand camera); others view read-only. Defaults to the GRASPLAB_TOKEN environment variable.
         labelers: a JSON file of labeler name -> token: each name then needs its own token
             to label (without it, labeler names are self-asserted).
         select: open with the candidate of this key selected (in the start scene, at the

@@ -314,3 +314,30 @@ def test_fuzzing_every_handle_leaves_the_server_up_and_the_store_sound(app: Gras
     assert min(sent) > 100, sent
     with sqlite3.connect(db) as conn:
         assert conn.execute("PRAGMA integrity_check").fetchone()[0] == "ok"
+
+
+def test_a_client_that_becomes_read_only_cannot_keep_using_the_hand_camera(app: GraspLabApp) -> None:
+    """Unlocked, choose the hand camera; locked again by a wrong token, Adjust runs on the scene cloud."""
+    url = f"http://127.0.0.1:{app.port}"
+
+    async def run() -> None:
+        import contextlib
+
+        async with contextlib.AsyncExitStack() as stack:
+            client, session = await connect(app, url, stack)
+            await client.update("Your name", "eve")
+            await client.update("Labeling token", TOKEN)
+            await client.update("Start labeling", True)
+            await wait_until(client, lambda: session.state.unlocked)
+            await client.update("Adjust on", "hand camera")
+            await wait_until(client, lambda: session.state.adjust_view == "hand camera")
+            await client.update("Token", "wrong")  # the Unlock form: a wrong token locks again
+            await client.update("Unlock", True)
+            await wait_until(client, lambda: not session.state.unlocked)
+            await client.update("Adjust", "local")
+            await wait_until(client, lambda: any("needs labeling access" in body for _, body in client.notifications))
+            await wait_until(client, lambda: session.state.adjusted is not None)
+            assert session.state.adjust_view == "scene cloud" and session.state.adjusted.view == "scene cloud"
+            assert app.services._backend is None  # no sim worker ran the hand camera
+
+    run_async(run)
