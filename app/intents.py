@@ -239,7 +239,6 @@ class RunSim(Intent):
     play: bool = False  # set by the server's widget: Space plays the replay once; the button waits for Play
 
 
-
 @dataclass(frozen=True)
 class SetAdjust(Intent):
     """Adjust the best candidates (seed 004): ``off``, ``local`` or ``global``."""
