@@ -39,7 +39,8 @@ def _oracle_counts(points: np.ndarray, T: np.ndarray, opening: np.ndarray, hand:
     return np.array(counts)
 
 
-def _random_poses(rng: np.random.Generator, n: int, top_down: bool) -> np.ndarray:
+def random_poses(rng: np.random.Generator, n: int, top_down: bool, spread: float = 0.08) -> np.ndarray:
+    """(n, 4, 4) random grasp frames (top-down with a random yaw, or any rotation), origins within ±spread."""
     T = np.tile(np.eye(4), (n, 1, 1))
     for k in range(n):
         if top_down:
@@ -50,7 +51,7 @@ def _random_poses(rng: np.random.Generator, n: int, top_down: bool) -> np.ndarra
             q, r = np.linalg.qr(rng.normal(size=(3, 3)))
             q = q * np.sign(np.diag(r))
             T[k, :3, :3] = q if np.linalg.det(q) > 0 else -q
-        T[k, :3, 3] = rng.uniform(-0.08, 0.08, 3)
+        T[k, :3, 3] = rng.uniform(-spread, spread, 3)
     return T
 
 
@@ -60,7 +61,7 @@ def test_swept_point_counts_match_the_brute_force_oracle(seed: int, top_down: bo
     rng = np.random.default_rng(seed)
     points = rng.uniform(-0.15, 0.15, (400, 3))
     # Half the points near a few grasp origins, so that hits and near misses are frequent.
-    T = _random_poses(rng, 25, top_down)
+    T = random_poses(rng, 25, top_down)
     near = T[rng.integers(0, 25, 200), :3, 3] + rng.normal(scale=0.04, size=(200, 3))
     points = np.concatenate([points, near])
     opening = rng.uniform(0.0, PANDA.max_width, 25)

@@ -6,21 +6,7 @@ import numpy as np
 import pytest
 
 from core.sweep import CloudIndex, gather, to_grasp_frames
-
-
-def _random_frames(rng: np.random.Generator, n: int, top_down: bool) -> np.ndarray:
-    T = np.tile(np.eye(4), (n, 1, 1))
-    for k in range(n):
-        if top_down:
-            yaw = rng.uniform(0, 2 * np.pi)
-            c, s = np.cos(yaw), np.sin(yaw)
-            T[k, :3, :3] = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]]) @ np.diag([1.0, -1.0, -1.0])
-        else:
-            q, r = np.linalg.qr(rng.normal(size=(3, 3)))
-            q = q * np.sign(np.diag(r))
-            T[k, :3, :3] = q if np.linalg.det(q) > 0 else -q
-        T[k, :3, 3] = rng.uniform(-0.06, 0.06, 3)
-    return T
+from tests.core.test_sweep import random_poses
 
 
 def _brute_force(index: CloudIndex, T: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> set[tuple[int, int]]:
@@ -42,7 +28,7 @@ def _brute_force(index: CloudIndex, T: np.ndarray, lo: np.ndarray, hi: np.ndarra
 def test_gather_owns_each_point_inside_a_candidates_boxes_exactly_once(seed: int, top_down: bool, cell: float) -> None:
     rng = np.random.default_rng(seed)
     n = 30
-    T = _random_frames(rng, n, top_down)
+    T = random_poses(rng, n, top_down, spread=0.06)
     near = T[rng.integers(0, n, 300), :3, 3] + rng.normal(scale=0.03, size=(300, 3))
     points = np.concatenate([rng.uniform(-0.12, 0.12, (300, 3)), near])
     index = CloudIndex(points)
