@@ -55,22 +55,15 @@ def app(tmp_path: Path):
         app.close()
 
 
-async def wait_until(client: RawViserClient, predicate, timeout: float = 90.0) -> None:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if predicate():
-            return
-        await client.collect(0.2)
-    raise AssertionError("condition not reached in time")
 
 
 async def connect(app: GraspLabApp, url: str, stack) -> tuple[RawViserClient, object]:
     """A raw client whose session has planned its first scene; returns (client, session)."""
     before = set(app.sessions)
     client = await stack.enter_async_context(RawViserClient(url))
-    await wait_until(client, lambda: set(app.sessions) - before)
+    await client.wait_until(lambda: set(app.sessions) - before)
     session = app.sessions[(set(app.sessions) - before).pop()]
-    await wait_until(client, lambda: session.state.grasps is not None and "Your name" in client.components)
+    await client.wait_until(lambda: session.state.grasps is not None and "Your name" in client.components)
     return client, session
 
 
@@ -82,7 +75,7 @@ async def sign_in(client: RawViserClient, name: str) -> None:
 async def unlock(client: RawViserClient, session) -> None:
     await client.update("Token", TOKEN)
     await client.submit_form("Unlock")
-    await wait_until(client, lambda: session.state.unlocked)
+    await client.wait_until(lambda: session.state.unlocked)
 
 
 async def send_action(client: RawViserClient, kind: str, label: str, value: object) -> None:
@@ -108,12 +101,12 @@ def test_every_write_intent_is_refused_read_only_and_allowed_unlocked(app: Grasp
         async with contextlib.AsyncExitStack() as stack:
             eve, eve_session = await connect(app, url, stack)
             await sign_in(eve, "eve")
-            await wait_until(eve, lambda: eve_session.state.labeler == "eve")
+            await eve.wait_until(lambda: eve_session.state.labeler == "eve")
             await eve.update("Next", True)
-            await wait_until(eve, lambda: eve_session.state.selected is not None)
+            await eve.wait_until(lambda: eve_session.state.selected is not None)
             for kind, label, value in WRITE_ACTIONS:
                 await send_action(eve, kind, label, value)
-            await wait_until(eve, lambda: sum("refused" in body for _, body in eve.notifications) >= 14)
+            await eve.wait_until(lambda: sum("refused" in body for _, body in eve.notifications) >= 14)
             await eve.collect(2.0)
             assert store_rows(db) == (0, [])  # no label, no registration, no resume: nothing written
             assert app.hub.presenter is None
@@ -126,16 +119,16 @@ def test_every_write_intent_is_refused_read_only_and_allowed_unlocked(app: Grasp
             ada, ada_session = await connect(app, url, stack)  # the positive control
             await unlock(ada, ada_session)
             await sign_in(ada, "ada")
-            await wait_until(ada, lambda: ada_session.state.labeler == "ada")
+            await ada.wait_until(lambda: ada_session.state.labeler == "ada")
             await ada.update("Next", True)
-            await wait_until(ada, lambda: ada_session.state.selected is not None)
+            await ada.wait_until(lambda: ada_session.state.selected is not None)
             await ada.update("2 Perfect", True)
-            await wait_until(ada, lambda: store_rows(db)[0] == 1)
+            await ada.wait_until(lambda: store_rows(db)[0] == 1)
             await ada.update("Present to others", True)
-            await wait_until(ada, lambda: app.hub.presenter == ada_session.client_id)
+            await ada.wait_until(lambda: app.hub.presenter == ada_session.client_id)
             await ada.update("Sample size", OFF_DEFAULT_SAMPLE)
             await ada.update("Re-plan", True)
-            await wait_until(ada, lambda: app.services._plans.get(plan_key) is not None)
+            await ada.wait_until(lambda: app.services._plans.get(plan_key) is not None)
             with LabelStore(db, create=False) as store:
                 assert [(e.labeler, e.action, e.value) for e in store.events()] == [("ada", "label", 2)]
 
@@ -161,7 +154,7 @@ def test_values_outside_the_offer_are_refused_and_state_kept(app: GraspLabApp, t
                 ("Top N (0 = all)", 10**6), ("Order", "random"), ("Hole fill", "magic"), ("Speed", "100x"),
             ):
                 await client.update(label, value)
-            await wait_until(client, lambda: len(client.notifications) >= n + 12)
+            await client.wait_until(lambda: len(client.notifications) >= n + 12)
             await client.collect(1.0)
             assert (state.scene_name, state.sample_size, state.seed, state.color_by) == (SCENE, SAMPLE, 0, "score")
             assert (state.filters.labels, state.filters.top_n, state.order, state.speed) == ("all", 0, "score", "1x")
@@ -201,23 +194,23 @@ def test_with_per_labeler_tokens_nobody_labels_or_undoes_under_another_name(tmp_
         async with contextlib.AsyncExitStack() as stack:
             bob, bob_session = await connect(app, url, stack)
             await sign_in_with(bob, "bob", "b-token")
-            await wait_until(bob, lambda: bob_session.state.labeler == "bob" and bob_session.state.unlocked)
+            await bob.wait_until(lambda: bob_session.state.labeler == "bob" and bob_session.state.unlocked)
             await bob.update("Next", True)
-            await wait_until(bob, lambda: bob_session.state.selected is not None)
+            await bob.wait_until(lambda: bob_session.state.selected is not None)
             await bob.update("2 Perfect", True)
-            await wait_until(bob, lambda: config.db.exists() and len(events()) == 1)
+            await bob.wait_until(lambda: config.db.exists() and len(events()) == 1)
 
             ann, ann_session = await connect(app, url, stack)
             await sign_in_with(ann, "bob", "a-token")  # her own token under bob's name
-            await wait_until(ann, lambda: ann_session.state.labeler == "bob" and any(
+            await ann.wait_until(lambda: ann_session.state.labeler == "bob" and any(
                 title.startswith("Wrong token") or body.startswith("Wrong token") for title, body in ann.notifications))
             assert not ann_session.state.unlocked
             await ann.update("Next", True)
-            await wait_until(ann, lambda: ann_session.state.selected is not None)
+            await ann.wait_until(lambda: ann_session.state.selected is not None)
             for kind, label, value in (("update", "Undo", True), ("trigger", "Undo", None), ("update", "Clear", True),
                                        ("update", "0 Bad", True)):
                 await send_action(ann, kind, label, value)
-            await wait_until(ann, lambda: sum("refused" in body for _, body in ann.notifications) >= 4)
+            await ann.wait_until(lambda: sum("refused" in body for _, body in ann.notifications) >= 4)
             await ann.collect(1.0)
             assert events() == [("bob", "label", 2)]  # bob's history is untouched
             assert bob_session.state.unlocked  # and bob is still signed in with his own token
@@ -291,7 +284,7 @@ def test_fuzzing_every_handle_leaves_the_server_up_and_the_store_sound(app: Gras
             writer, writer_session = await connect(app, url, stack)
             await unlock(writer, writer_session)
             await sign_in(writer, "ada")
-            await wait_until(writer, lambda: writer_session.state.labeler == "ada")
+            await writer.wait_until(lambda: writer_session.state.labeler == "ada")
             await sign_in(locked, "eve")
             writer_id = writer_session.session_id
             # The writer keeps its token: its token box and sign-in are left alone.
@@ -305,7 +298,7 @@ def test_fuzzing_every_handle_leaves_the_server_up_and_the_store_sound(app: Gras
             # A normal client is still served: it gets its scene planned and can select.
             normal, normal_session = await connect(app, url, stack)
             await normal.update("Next", True)
-            await wait_until(normal, lambda: normal_session.state.selected is not None)
+            await normal.wait_until(lambda: normal_session.state.selected is not None)
             with LabelStore(db, create=False) as store:
                 sessions = {e.session for e in store.events()}
             assert all(s.startswith(writer_id) for s in sessions), sessions  # no read-only write
@@ -328,15 +321,15 @@ def test_a_client_that_becomes_read_only_cannot_keep_using_the_hand_camera(app: 
             await client.update("Your name", "eve")
             await client.update("Labeling token", TOKEN)
             await client.update("Start labeling", True)
-            await wait_until(client, lambda: session.state.unlocked)
+            await client.wait_until(lambda: session.state.unlocked)
             await client.update("Adjust on", "hand camera")
-            await wait_until(client, lambda: session.state.adjust_view == "hand camera")
+            await client.wait_until(lambda: session.state.adjust_view == "hand camera")
             await client.update("Token", "wrong")  # the Unlock form: a wrong token locks again
             await client.update("Unlock", True)
-            await wait_until(client, lambda: not session.state.unlocked)
+            await client.wait_until(lambda: not session.state.unlocked)
             await client.update("Adjust", "local")
-            await wait_until(client, lambda: any("needs labeling access" in body for _, body in client.notifications))
-            await wait_until(client, lambda: session.state.adjusted is not None)
+            await client.wait_until(lambda: any("needs labeling access" in body for _, body in client.notifications))
+            await client.wait_until(lambda: session.state.adjusted is not None)
             assert session.state.adjust_view == "scene cloud" and session.state.adjusted.view == "scene cloud"
             assert app.services._backend is None  # no sim worker ran the hand camera
 

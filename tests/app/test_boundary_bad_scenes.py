@@ -19,7 +19,7 @@ from labeling.store import LabelStore
 from tests.app.bad_scenes import BAD_SCENES, expected_error
 from tests.app.browser import free_port
 from tests.app.raw_client import run_async
-from tests.app.test_boundary import connect, sign_in, wait_until
+from tests.app.test_boundary import connect, sign_in
 
 SCENE = "single_000"
 SAMPLE = 100
@@ -58,11 +58,11 @@ def test_opening_each_malformed_scene_is_one_notice_and_nothing_is_lost(app: Gra
         async with contextlib.AsyncExitStack() as stack:
             ada, session = await connect(app, url, stack)
             await sign_in(ada, "ada")
-            await wait_until(ada, lambda: session.state.labeler == "ada")
+            await ada.wait_until(lambda: session.state.labeler == "ada")
             await ada.update("Next", True)
-            await wait_until(ada, lambda: session.state.selected is not None)
+            await ada.wait_until(lambda: session.state.selected is not None)
             await ada.update("2 Perfect", True)
-            await wait_until(ada, lambda: _events(db) == 1)
+            await ada.wait_until(lambda: _events(db) == 1)
             with LabelStore(db, create=False) as store:
                 labeled.update(store.current_labels(SCENE))
             names = set(app.services.catalog.names())
@@ -70,7 +70,7 @@ def test_opening_each_malformed_scene_is_one_notice_and_nothing_is_lost(app: Gra
             for name, text in expected.items():
                 n = len(ada.notifications)
                 await ada.update("Scene", name)
-                await wait_until(ada, lambda n=n: len(ada.notifications) > n)
+                await ada.wait_until(lambda n=n: len(ada.notifications) > n)
                 bodies = [body for _, body in ada.notifications[n:]]
                 assert bodies[0].startswith(text), (name, bodies)
                 assert "\n" not in bodies[0] and "Traceback" not in bodies[0]
@@ -78,10 +78,10 @@ def test_opening_each_malformed_scene_is_one_notice_and_nothing_is_lost(app: Gra
             # the labeler still labels on the scene it kept, and a new client is served
             await ada.update("Next", True)
             await ada.update("0 Bad", True)
-            await wait_until(ada, lambda: _events(db) == 2)
+            await ada.wait_until(lambda: _events(db) == 2)
             newcomer, newcomer_session = await connect(app, url, stack)
             await newcomer.update("Next", True)
-            await wait_until(newcomer, lambda: newcomer_session.state.selected is not None)
+            await newcomer.wait_until(lambda: newcomer_session.state.selected is not None)
 
     run_async(run)
     with LabelStore(db, create=False) as store:

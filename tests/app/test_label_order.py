@@ -8,7 +8,6 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import random
-import time
 from pathlib import Path
 
 from app.config import PlannerDefaults, ServeConfig
@@ -45,13 +44,6 @@ def idle(session) -> bool:
     return True
 
 
-async def wait_until(client: RawViserClient, predicate, timeout: float = 90.0) -> None:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if predicate():
-            return
-        await client.collect(0.05)
-    raise AssertionError("condition not reached in time")
 
 
 def run_keys(tmp: Path, keys: list[str], gap_s: float | None) -> tuple[list[tuple], list[str], dict[str, int]]:
@@ -73,14 +65,14 @@ def run_keys(tmp: Path, keys: list[str], gap_s: float | None) -> tuple[list[tupl
         async def run() -> None:
             async with contextlib.AsyncExitStack() as stack:
                 client = await stack.enter_async_context(RawViserClient(url))
-                await wait_until(client, lambda: len(app.sessions) == 1)
+                await client.wait_until(lambda: len(app.sessions) == 1)
                 session = next(iter(app.sessions.values()))
-                await wait_until(client, lambda: session.state.grasps is not None and "Your name" in client.components)
+                await client.wait_until(lambda: session.state.grasps is not None and "Your name" in client.components)
                 await client.update("Your name", "typist")
                 await client.update("Start labeling", True)
-                await wait_until(client, lambda: session.state.labeler == "typist")
+                await client.wait_until(lambda: session.state.labeler == "typist")
                 await client.trigger("Next candidate")
-                await wait_until(client, lambda: session.state.selected is not None and idle(session))
+                await client.wait_until(lambda: session.state.selected is not None and idle(session))
                 await client.collect(0.5)
                 start = len(client.notifications)
                 for key in keys:
@@ -88,9 +80,9 @@ def run_keys(tmp: Path, keys: list[str], gap_s: float | None) -> tuple[list[tupl
                     if gap_s is not None:
                         await asyncio.sleep(gap_s)
                     else:
-                        await wait_until(client, lambda: idle(session))
+                        await client.wait_until(lambda: idle(session))
                         await client.collect(SLOW_SETTLE_S)
-                await wait_until(client, lambda: idle(session))
+                await client.wait_until(lambda: idle(session))
                 await client.collect(1.0)
                 titles.extend(title for title, _ in client.notifications[start:])
 

@@ -63,29 +63,29 @@ def test_labels_at_a_small_sample_survive_a_restart_at_a_large_one(tmp_path: Pat
     try:
         async def label_at_small_sample() -> None:
             async with RawViserClient(f"http://127.0.0.1:{app.port}") as client:
-                await wait_until(client, lambda: len(app.sessions) == 1)
+                await client.wait_until(lambda: len(app.sessions) == 1)
                 session = next(iter(app.sessions.values()))
-                await wait_until(client, lambda: session.state.grasps is not None and "Your name" in client.components)
+                await client.wait_until(lambda: session.state.grasps is not None and "Your name" in client.components)
                 await client.update("Your name", "ada")
                 await client.update("Start labeling", True)
-                await wait_until(client, lambda: session.state.labeler == "ada" and idle(session))
+                await client.wait_until(lambda: session.state.labeler == "ada" and idle(session))
                 await client.update("Sample size", "1,000")
                 await client.update("Seed", "3")
                 await client.update("Re-plan", True)
-                await wait_until(client, lambda: idle(session) and session.state.sample_size == LABELING_SAMPLE)
+                await client.wait_until(lambda: idle(session) and session.state.sample_size == LABELING_SAMPLE)
                 assert len(session.state.grasps) == LABELING_SAMPLE
                 await client.update("Colour by", "label")
                 await client.update("Glyphs drawn", "all")
                 await client.update("Show", "labeled")
                 await client.update("Show", "all")
                 await client.trigger("Next candidate")
-                await wait_until(client, lambda: session.state.selected is not None and idle(session))
+                await client.wait_until(lambda: session.state.selected is not None and idle(session))
                 for n in range(N_LABELS):
                     labeled.append(str(session.state.grasps.keys[session.state.selected]))
                     await client.trigger(f"Label {n % 3} ({('bad', 'mediocre', 'perfect')[n % 3]})")
-                    await wait_until(client, lambda n=n: idle(session) and int((session.state.labels >= 0).sum()) == n + 1)
+                    await client.wait_until(lambda n=n: idle(session) and int((session.state.labels >= 0).sum()) == n + 1)
                 await client.update("Top N (0 = all)", "300")
-                await wait_until(client, lambda: idle(session) and session.state.filters.top_n == 300)
+                await client.wait_until(lambda: idle(session) and session.state.filters.top_n == 300)
                 left_at.append(str(session.state.grasps.keys[session.state.selected]))
                 await client.collect(1.0)
 
@@ -99,20 +99,20 @@ def test_labels_at_a_small_sample_survive_a_restart_at_a_large_one(tmp_path: Pat
     try:
         async def restart_at_large_sample() -> None:
             async with RawViserClient(f"http://127.0.0.1:{app.port}") as client:
-                await wait_until(client, lambda: len(app.sessions) == 1)
+                await client.wait_until(lambda: len(app.sessions) == 1)
                 session = next(iter(app.sessions.values()))
-                await wait_until(client, lambda: session.state.grasps is not None and idle(session))
+                await client.wait_until(lambda: session.state.grasps is not None and idle(session))
                 state = session.state
                 # Before anyone signs in: the server's sample, and still every label shown and counted.
                 assert state.sample_size == SERVER_SAMPLE
                 shown_keys = set(state.grasps.keys.tolist())
                 assert set(labeled) <= shown_keys
                 assert int((state.labels >= 0).sum()) == N_LABELS
-                await wait_until(client, lambda: f"{N_LABELS} labeled" in count_text(client), timeout=10.0)
+                await client.wait_until(lambda: f"{N_LABELS} labeled" in count_text(client), timeout=10.0)
                 # Signing in resumes where ada left off: sample, seed, colour, density, filters and key.
                 await client.update("Your name", "ada")
                 await client.update("Start labeling", True)
-                await wait_until(client, lambda: state.labeler == "ada" and idle(session) and state.selected is not None)
+                await client.wait_until(lambda: state.labeler == "ada" and idle(session) and state.selected is not None)
                 assert (state.sample_size, state.seed) == (LABELING_SAMPLE, 3)
                 assert (state.color_by, state.density, state.filters.top_n) == ("label", "all", 300)
                 assert int((state.labels >= 0).sum()) == N_LABELS

@@ -31,14 +31,6 @@ def app(tmp_path: Path):
         app.close()
 
 
-async def wait_until(client: RawViserClient, predicate, timeout: float = 60.0) -> None:
-    """Keep reading the server's frames (as a browser would) until ``predicate()`` holds."""
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if predicate():
-            return
-        await client.collect(0.2)
-    raise AssertionError("condition not reached in time")
 
 
 def test_scene_switches_replace_nodes_and_disconnect_frees_session(app: GraspLabApp) -> None:
@@ -50,11 +42,11 @@ def test_scene_switches_replace_nodes_and_disconnect_frees_session(app: GraspLab
 
     async def run() -> None:
         async with RawViserClient(url) as client:
-            await wait_until(client, lambda: session() is not None and session().state.grasps is not None)
+            await client.wait_until(lambda: session() is not None and session().state.grasps is not None)
             await client.collect(1.0)
             for name in (SCENES[1], SCENES[0], SCENES[1], SCENES[0]):
                 await client.update("Scene", name)
-                await wait_until(client, lambda name=name: session().state.grasps_scene == name)
+                await client.wait_until(lambda name=name: session().state.grasps_scene == name)
                 await client.collect(1.0)
                 node_counts.append(len(session().client.scene._handle_from_node_name))
 
