@@ -2,13 +2,9 @@
 
 from __future__ import annotations
 
-import dataclasses
-
 import numpy as np
 import pytest
 
-from core.planners.edge_pairs import PlannerConfig, plan
-from core.scene_io import load_any
 from tests.app.browser import running_server
 from tests.app.ui import (
     LOAD_TIMEOUT_MS,
@@ -19,8 +15,8 @@ from tests.app.ui import (
     drag_multi_slider,
     fill_key,
     input_values,
-    view_only,
-    wait_for_count,
+    open_page,
+    ranked_keys_of,
     wait_for_input_value,
 )
 
@@ -34,22 +30,13 @@ SERVE_ARGS = ("--scene", SCENE, "--sample", str(SAMPLE), "--max-points", "20000"
 @pytest.fixture(scope="module")
 def ranked_keys() -> list[str]:
     """The candidate keys in score order, computed without the app (the oracle)."""
-    config = PlannerConfig()
-    config = dataclasses.replace(config, candidates=dataclasses.replace(config.candidates, sample_size=SAMPLE))
-    grasps = plan(load_any(SCENE), config, seed=0)
-    return [str(k) for k in grasps.keys[grasps.order()]]
+    return ranked_keys_of(SCENE, SAMPLE)
 
 
 @pytest.fixture(scope="module")
 def server():
     with running_server(*SERVE_ARGS) as (url, process):
         yield url, process
-
-
-def open_page(page, url: str, total: int) -> None:
-    page.goto(url)
-    view_only(page)
-    wait_for_count(page, total, total)
 
 
 def test_loads_candidates_and_next_selects_the_best(page, server, ranked_keys) -> None:

@@ -4,13 +4,11 @@ the inspector explains, typed numbers say what they did, selection rules and sig
 
 from __future__ import annotations
 
-import dataclasses
 import re
 
 import numpy as np
 import pytest
 
-from core.planners.edge_pairs import PlannerConfig, plan
 from core.scene_io import load_any
 from tests.app.browser import running_server
 from tests.app.ui import (
@@ -20,8 +18,9 @@ from tests.app.ui import (
     click,
     count_line,
     input_values,
+    open_page,
+    ranked_keys_of,
     text_input,
-    view_only,
     wait_for_count,
     wait_for_input_value,
 )
@@ -37,22 +36,13 @@ KEY_RE = re.compile(r"edge:\d+,\d+:\d+,\d+")
 
 @pytest.fixture(scope="module")
 def ranked_keys() -> list[str]:
-    config = PlannerConfig()
-    config = dataclasses.replace(config, candidates=dataclasses.replace(config.candidates, sample_size=SAMPLE))
-    grasps = plan(load_any(SCENE), config, seed=0)
-    return [str(k) for k in grasps.keys[grasps.order()]]
+    return ranked_keys_of(SCENE, SAMPLE)
 
 
 @pytest.fixture(scope="module")
 def server():
     with running_server(*SERVE_ARGS) as (url, process):
         yield url, process
-
-
-def open_page(page, url: str, total: int) -> None:
-    page.goto(url)
-    view_only(page)
-    wait_for_count(page, total, total)
 
 
 def press(page, key: str) -> None:

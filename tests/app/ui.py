@@ -92,3 +92,23 @@ def sign_in(page, name: str) -> None:
     page.get_by_role("button", name="Start labeling", exact=True).click()
     page.get_by_role("button", name="Switch labeler", exact=True).wait_for(timeout=LOAD_TIMEOUT_MS)
     wait_for_input_value(page, name)
+
+
+def open_page(page, url: str, total: int) -> None:
+    """Open the app read-only and wait until all ``total`` candidates are shown."""
+    page.goto(url)
+    view_only(page)
+    wait_for_count(page, total, total)
+
+
+def ranked_keys_of(scene: str, sample: int) -> list[str]:
+    """A shipped scene's candidate keys in score order, computed without the app (the tests' oracle)."""
+    import dataclasses
+
+    from core.planners.edge_pairs import PlannerConfig, plan
+    from core.scene_io import load_any
+
+    config = PlannerConfig()
+    config = dataclasses.replace(config, candidates=dataclasses.replace(config.candidates, sample_size=sample))
+    grasps = plan(load_any(scene), config, seed=0)
+    return [str(k) for k in grasps.keys[grasps.order()]]
