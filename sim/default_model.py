@@ -159,13 +159,14 @@ def scene_name(kind: str, index: int) -> str:
 
 
 def ok_rank_order(grasps: Any, scores: npt.ArrayLike) -> list[int]:
-    """Prefilter-OK candidate indices by descending score (ties by key): what a ranker executes."""
-    from core.grasps import Prefilter
+    """Prefilter-OK candidate indices by descending score (ties by key): what a ranker executes.
 
-    scores = np.where(np.isnan(np.asarray(scores, dtype=np.float64)), -np.inf, scores)
-    ok = np.flatnonzero(np.asarray(grasps.prefilter) == Prefilter.OK)
-    order = np.lexsort((np.asarray(grasps.keys)[ok], -scores[ok]))
-    return [int(i) for i in ok[order]]
+    The head of :func:`core.grasps.rank_order`, which puts every OK candidate first.
+    """
+    from core.grasps import Prefilter, rank_order
+
+    order = rank_order(scores, grasps.prefilter, grasps.keys)
+    return [int(i) for i in order[np.asarray(grasps.prefilter)[order] == Prefilter.OK]]
 
 
 def select_candidates(grasps: Any, top_n: int, random_n: int, seed: int, index: int) -> list[int]:
@@ -365,13 +366,6 @@ def fit_round(plans: dict[str, Any], book: LabelBook, config: DefaultModelConfig
     return RoundFit(model, feature_set, C, rows, ndcg, top1)
 
 
-def model_scores(model: Any, grasps: Any) -> npt.NDArray[np.float64]:
-    """(N,) scores of a fitted model on a GraspSet, its columns taken by name."""
-    from core.ranking import score_grasps
-
-    return score_grasps(model, grasps)
-
-
 def top1_success(plans: dict[str, Any], scores: dict[str, npt.NDArray[np.float64]], book: LabelBook) -> dict[str, Any]:
     """Mean sim success fraction of each scene's top-1 prefilter-OK pick, overall and per kind.
 
@@ -449,7 +443,7 @@ def build_default_model(config: DefaultModelConfig | None = None) -> dict[str, A
         The JSON-ready summary (config, per-scene rows, rounds, timings).
     """
     from core.grasps import GraspSet
-    from core.ranking import save_model
+    from core.ranking import save_model, score_grasps
     from core.scene_io import scene_identity
     from labeling.store import LabelStore
     from sim.backends import Backend
@@ -489,7 +483,7 @@ def build_default_model(config: DefaultModelConfig | None = None) -> dict[str, A
             step = time.perf_counter()
             n_before = book.n_labels()
             fit = fit_round(plans, book, config)
-            scores = {name: model_scores(fit.model, g) for name, g in plans.items()}
+            scores = {name: score_grasps(fit.model, g) for name, g in plans.items()}
             final = round_ == config.rounds + 1
             if final:  # measure the final model's own top pick; no more training
                 picks = {name: ok_rank_order(g, scores[name])[:1] for name, g in plans.items()}

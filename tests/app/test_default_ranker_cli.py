@@ -83,10 +83,9 @@ def test_plan_ranks_with_the_shipped_default(tmp_path: Path) -> None:
     grasps = plan(box_on_table(0.05), config, seed=0)
     expected_scores = grasps.scores
     if shipped.model_path is not None:
-        from core.ranking import load_model
-        from sim.default_model import model_scores
+        from core.ranking import load_model, score_grasps
 
-        expected_scores = model_scores(load_model(shipped.model_path), grasps)
+        expected_scores = score_grasps(load_model(shipped.model_path), grasps)
     expected = {str(k): float(s) for k, s in zip(grasps.keys, expected_scores)}
     got = {g["key"]: g["score"] for g in json.loads(default.stdout)["grasps"]}
     assert got.keys() == expected.keys()
