@@ -149,6 +149,17 @@ def run_async(coroutine_function) -> None:
         raise errors[0]
 
 
+async def connect(app: Any, stack: contextlib.AsyncExitStack, url: str | None = None) -> tuple[RawViserClient, Any]:
+    """A raw client of ``app`` (entered on ``stack``) whose new session has planned its first
+    scene and built its panels; returns (client, session)."""
+    before = set(app.sessions)
+    client = await stack.enter_async_context(RawViserClient(url or f"http://127.0.0.1:{app.port}"))
+    await client.wait_until(lambda: set(app.sessions) - before)
+    session = app.sessions[(set(app.sessions) - before).pop()]
+    await client.wait_until(lambda: session.state.grasps is not None and "Your name" in client.components)
+    return client, session
+
+
 @contextlib.contextmanager
 def served_app(folder: Path, scene: str = "single_000", sample: int = 200, max_points: int = 3000) -> Iterator[Any]:
     """A real in-process GraspLab server on a free port, its label store in ``folder``; closed on exit."""

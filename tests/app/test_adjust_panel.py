@@ -23,7 +23,7 @@ from app.server import GraspLabApp
 from app.state import ClientState, color_options
 from core.grasps import GripperSpec
 from core.planners.adjust import COST_TERMS, TERM_FEATURES, box_model
-from tests.app.raw_client import RawViserClient, run_async, served_app
+from tests.app.raw_client import connect, run_async, served_app
 from tests.utils import box_scene
 
 
@@ -102,13 +102,10 @@ def app(tmp_path: Path):
 
 
 def test_the_adjust_toggle_adjusts_colours_and_draws_the_selected_candidate(app: GraspLabApp) -> None:
-    url = f"http://127.0.0.1:{app.port}"
 
     async def run() -> None:
         async with contextlib.AsyncExitStack() as stack:
-            client = await stack.enter_async_context(RawViserClient(url))
-            await client.wait_until(lambda: len(app.sessions) == 1)
-            session = next(iter(app.sessions.values()))
+            client, session = await connect(app, stack)
             await client.wait_until(lambda: session.state.grasps is not None and "Adjust" in client.components)
             n = len(client.notifications)
             await client.update("Adjust", "sideways")  # not offered: refused, state kept

@@ -17,7 +17,7 @@ from app.scene_view import ViewStyle
 from app.server import GraspLabApp
 from labeling.store import LabelStore
 from tests.app.browser import free_port
-from tests.app.raw_client import RawViserClient, run_async
+from tests.app.raw_client import RawViserClient, connect, run_async
 
 SCENE = "single_000"
 TOKEN = "s3cret"
@@ -57,16 +57,6 @@ def app(tmp_path: Path):
 
 
 
-async def connect(app: GraspLabApp, url: str, stack) -> tuple[RawViserClient, object]:
-    """A raw client whose session has planned its first scene; returns (client, session)."""
-    before = set(app.sessions)
-    client = await stack.enter_async_context(RawViserClient(url))
-    await client.wait_until(lambda: set(app.sessions) - before)
-    session = app.sessions[(set(app.sessions) - before).pop()]
-    await client.wait_until(lambda: session.state.grasps is not None and "Your name" in client.components)
-    return client, session
-
-
 async def sign_in(client: RawViserClient, name: str) -> None:
     await client.update("Your name", name)
     await client.update("Start labeling", True)
@@ -99,7 +89,7 @@ def test_every_write_intent_is_refused_read_only_and_allowed_unlocked(app: Grasp
         import contextlib
 
         async with contextlib.AsyncExitStack() as stack:
-            eve, eve_session = await connect(app, url, stack)
+            eve, eve_session = await connect(app, stack, url)
             await sign_in(eve, "eve")
             await eve.wait_until(lambda: eve_session.state.labeler == "eve")
             await eve.update("Next", True)
@@ -116,7 +106,7 @@ def test_every_write_intent_is_refused_read_only_and_allowed_unlocked(app: Grasp
             assert any(body.startswith("Adjust on the hand camera refused") for _, body in eve.notifications)
             assert not (db.parent / "labels.model.json").exists()
 
-            ada, ada_session = await connect(app, url, stack)  # the positive control
+            ada, ada_session = await connect(app, stack, url)  # the positive control
             await unlock(ada, ada_session)
             await sign_in(ada, "ada")
             await ada.wait_until(lambda: ada_session.state.labeler == "ada")
@@ -143,7 +133,7 @@ def test_values_outside_the_offer_are_refused_and_state_kept(app: GraspLabApp, t
         import contextlib
 
         async with contextlib.AsyncExitStack() as stack:
-            client, session = await connect(app, url, stack)
+            client, session = await connect(app, stack, url)
             state = session.state
             n = len(client.notifications)
             for label, value in (
@@ -192,7 +182,7 @@ def test_with_per_labeler_tokens_nobody_labels_or_undoes_under_another_name(tmp_
         import contextlib
 
         async with contextlib.AsyncExitStack() as stack:
-            bob, bob_session = await connect(app, url, stack)
+            bob, bob_session = await connect(app, stack, url)
             await sign_in_with(bob, "bob", "b-token")
             await bob.wait_until(lambda: bob_session.state.labeler == "bob" and bob_session.state.unlocked)
             await bob.update("Next", True)
@@ -200,7 +190,7 @@ def test_with_per_labeler_tokens_nobody_labels_or_undoes_under_another_name(tmp_
             await bob.update("2 Perfect", True)
             await bob.wait_until(lambda: config.db.exists() and len(events()) == 1)
 
-            ann, ann_session = await connect(app, url, stack)
+            ann, ann_session = await connect(app, stack, url)
             await sign_in_with(ann, "bob", "a-token")  # her own token under bob's name
             await ann.wait_until(lambda: ann_session.state.labeler == "bob" and any(
                 title.startswith("Wrong token") or body.startswith("Wrong token") for title, body in ann.notifications))
@@ -280,8 +270,8 @@ def test_fuzzing_every_handle_leaves_the_server_up_and_the_store_sound(app: Gras
         import contextlib
 
         async with contextlib.AsyncExitStack() as stack:
-            locked, locked_session = await connect(app, url, stack)
-            writer, writer_session = await connect(app, url, stack)
+            locked, locked_session = await connect(app, stack, url)
+            writer, writer_session = await connect(app, stack, url)
             await unlock(writer, writer_session)
             await sign_in(writer, "ada")
             await writer.wait_until(lambda: writer_session.state.labeler == "ada")
@@ -296,7 +286,7 @@ def test_fuzzing_every_handle_leaves_the_server_up_and_the_store_sound(app: Gras
             sent.extend(counts)
             assert writer_session.state.unlocked and not locked_session.state.unlocked
             # A normal client is still served: it gets its scene planned and can select.
-            normal, normal_session = await connect(app, url, stack)
+            normal, normal_session = await connect(app, stack, url)
             await normal.update("Next", True)
             await normal.wait_until(lambda: normal_session.state.selected is not None)
             with LabelStore(db, create=False) as store:
@@ -317,7 +307,7 @@ def test_a_client_that_becomes_read_only_cannot_keep_using_the_hand_camera(app: 
         import contextlib
 
         async with contextlib.AsyncExitStack() as stack:
-            client, session = await connect(app, url, stack)
+            client, session = await connect(app, stack, url)
             await client.update("Your name", "eve")
             await client.update("Labeling token", TOKEN)
             await client.update("Start labeling", True)

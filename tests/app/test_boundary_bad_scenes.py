@@ -18,8 +18,8 @@ from core.scene_io import static_scenes_dir
 from labeling.store import LabelStore
 from tests.app.bad_scenes import BAD_SCENES, expected_error
 from tests.app.browser import free_port
-from tests.app.raw_client import run_async
-from tests.app.test_boundary import connect, sign_in
+from tests.app.raw_client import connect, run_async
+from tests.app.test_boundary import sign_in
 
 SCENE = "single_000"
 SAMPLE = 100
@@ -56,7 +56,7 @@ def test_opening_each_malformed_scene_is_one_notice_and_nothing_is_lost(app: Gra
 
     async def run() -> None:
         async with contextlib.AsyncExitStack() as stack:
-            ada, session = await connect(app, url, stack)
+            ada, session = await connect(app, stack, url)
             await sign_in(ada, "ada")
             await ada.wait_until(lambda: session.state.labeler == "ada")
             await ada.update("Next", True)
@@ -79,7 +79,7 @@ def test_opening_each_malformed_scene_is_one_notice_and_nothing_is_lost(app: Gra
             await ada.update("Next", True)
             await ada.update("0 Bad", True)
             await ada.wait_until(lambda: _events(db) == 2)
-            newcomer, newcomer_session = await connect(app, url, stack)
+            newcomer, newcomer_session = await connect(app, stack, url)
             await newcomer.update("Next", True)
             await newcomer.wait_until(lambda: newcomer_session.state.selected is not None)
 

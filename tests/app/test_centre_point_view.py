@@ -23,7 +23,7 @@ from core.planners.centre_point import (
     plan_centre_points,
 )
 from tests.app.browser import free_port
-from tests.app.raw_client import RawViserClient, run_async
+from tests.app.raw_client import connect, run_async
 from tests.utils import box_scene
 
 
@@ -84,17 +84,12 @@ def app(tmp_path: Path):
 
 
 def test_selecting_a_centre_point_candidate_draws_its_plane(app: GraspLabApp) -> None:
-    url = f"http://127.0.0.1:{app.port}"
     grasps, _ = plan_centre_points(box_scene(0.05, width=320, height=240))
     assert len(grasps) == 1
 
     async def run() -> None:
         async with contextlib.AsyncExitStack() as stack:
-            client = await stack.enter_async_context(RawViserClient(url))
-
-
-            await client.wait_until(lambda: len(app.sessions) == 1)
-            session = next(iter(app.sessions.values()))
+            client, session = await connect(app, stack)
             await client.wait_until(lambda: session.state.grasps is not None)
             # The browser's Planner panel does not offer centre_point yet (issue 14), so the overlay
             # is driven as Session._select drives it, through the session's queue.
@@ -110,15 +105,10 @@ def test_selecting_a_centre_point_candidate_draws_its_plane(app: GraspLabApp) ->
 
 
 def test_the_planner_panel_plans_centre_points_and_a_selection_draws_them(app: GraspLabApp) -> None:
-    url = f"http://127.0.0.1:{app.port}"
 
     async def run() -> None:
         async with contextlib.AsyncExitStack() as stack:
-            client = await stack.enter_async_context(RawViserClient(url))
-
-
-            await client.wait_until(lambda: len(app.sessions) == 1)
-            session = next(iter(app.sessions.values()))
+            client, session = await connect(app, stack)
             await client.wait_until(lambda: session.state.grasps is not None and "Planner" in client.components)
             await client.update("Planner", "centre_point")
             await client.wait_until(lambda: session.state.grasps is not None and session.state.grasps.planner == "centre_point")

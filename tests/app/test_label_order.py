@@ -15,7 +15,7 @@ from app.scene_view import ViewStyle
 from app.server import GraspLabApp
 from labeling.store import LabelStore
 from tests.app.browser import free_port
-from tests.app.raw_client import RawViserClient, run_async
+from tests.app.raw_client import connect, run_async
 
 SCENE = "single_000"
 SAMPLE = 200
@@ -60,13 +60,10 @@ def run_keys(tmp: Path, keys: list[str], gap_s: float | None) -> tuple[list[tupl
     app = GraspLabApp(config)
     titles: list[str] = []
     try:
-        url = f"http://127.0.0.1:{app.port}"
 
         async def run() -> None:
             async with contextlib.AsyncExitStack() as stack:
-                client = await stack.enter_async_context(RawViserClient(url))
-                await client.wait_until(lambda: len(app.sessions) == 1)
-                session = next(iter(app.sessions.values()))
+                client, session = await connect(app, stack)
                 await client.wait_until(lambda: session.state.grasps is not None and "Your name" in client.components)
                 await client.update("Your name", "typist")
                 await client.update("Start labeling", True)

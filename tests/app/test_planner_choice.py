@@ -88,7 +88,7 @@ def test_the_planner_panel_plans_gpa_and_shows_the_picking_order(tmp_path) -> No
     from app.scene_view import ViewStyle
     from app.server import GraspLabApp
     from tests.app.browser import free_port
-    from tests.app.raw_client import RawViserClient, run_async
+    from tests.app.raw_client import connect, run_async
 
     config = ServeConfig(scene="packed_001", port=free_port(), db=tmp_path / "labels.sqlite",
                          style=ViewStyle(max_points=3000), planner=PlannerDefaults(sample_size=100))
@@ -97,9 +97,7 @@ def test_the_planner_panel_plans_gpa_and_shows_the_picking_order(tmp_path) -> No
 
     async def run() -> None:
         async with contextlib.AsyncExitStack() as stack:
-            client = await stack.enter_async_context(RawViserClient(f"http://127.0.0.1:{app.port}"))
-            await client.wait_until(lambda: len(app.sessions) == 1)
-            session = next(iter(app.sessions.values()))
+            client, session = await connect(app, stack)
             await client.wait_until(lambda: session.state.grasps is not None and "Planner" in client.components)
             await client.update("Planner", "gpa")
             await client.wait_until(lambda: session.state.grasps.planner == "gpa")

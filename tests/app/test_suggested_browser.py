@@ -12,7 +12,7 @@ import numpy as np
 from app.colormap import UNLABELED
 from core.grasps import Prefilter
 from core.ranking.active import most_disputed
-from tests.app.raw_client import RawViserClient, run_async, served_app
+from tests.app.raw_client import connect, run_async, served_app
 from tests.app.test_label_order import idle
 
 SCENE = "single_000"
@@ -30,9 +30,7 @@ def test_suggested_selects_the_most_disputed_then_follows_the_live_ranker(tmp_pa
     with served_app(tmp_path, SCENE, SAMPLE) as app:
         async def run() -> None:
             async with contextlib.AsyncExitStack() as stack:
-                client = await stack.enter_async_context(RawViserClient(f"http://127.0.0.1:{app.port}"))
-                await client.wait_until(lambda: len(app.sessions) == 1)
-                session = next(iter(app.sessions.values()))
+                client, session = await connect(app, stack)
                 await client.wait_until(lambda: session.state.grasps is not None and "Your name" in client.components)
                 await client.update("Your name", "suggester")
                 await client.update("Start labeling", True)
