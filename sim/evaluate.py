@@ -193,7 +193,7 @@ def rank_order(
         rng: the round's random stream (``random`` only).
         model: a fitted ranker (``decision_function`` over ``grasps.features``), or None.
     """
-    from core.grasps import Prefilter
+    from core.grasps import rank_order as order_by_score
 
     n = len(grasps)
     if ranker == "random":
@@ -204,9 +204,7 @@ def rank_order(
         from core.ranking import score_grasps
 
         scores = score_grasps(model, grasps)  # the model's columns by name (issue 11)
-    scores = np.where(np.isnan(scores), -np.inf, scores)
-    ok = np.asarray(grasps.prefilter) == Prefilter.OK
-    return np.lexsort((np.asarray(grasps.keys), -scores, ~ok)).astype(np.intp)
+    return order_by_score(scores, grasps.prefilter, grasps.keys)  # prefilter OK first, NaN last
 
 
 def scene_config(config: EvalConfig) -> Any:
