@@ -91,14 +91,32 @@ def not_executable(grasps, i: int) -> str | None:
     return None
 
 
+MODE = {"robot": "floating"}  # set by --mode: the floating hand or the full Panda arm
+
+
 def execute(world, T, width) -> tuple[bool, str]:
     from sim.execute import execute_grasp
 
-    outcome = execute_grasp(world, T, float(width), mode="floating", seed=0)
+    outcome = execute_grasp(world, T, float(width), mode=MODE["robot"], seed=0)
     return bool(outcome.success), str(outcome.reason)
 
 
-def adjust_rows(kind: str, index: int, pose_noise: tuple[float, float], camera_px: tuple[int, int]) -> list[dict]:
+def wilson(successes: int, attempts: int, z: float = 1.96) -> tuple[float, float]:
+    """The 95 % Wilson score interval of a success rate (sensible at 0 and n, unlike ± 1.96·√(p(1−p)/n))."""
+    if attempts == 0:
+        return (0.0, 1.0)
+    p = successes / attempts
+    centre = (p + z * z / (2 * attempts)) / (1 + z * z / attempts)
+    half = z * np.sqrt(p * (1 - p) / attempts + z * z / (4 * attempts * attempts)) / (1 + z * z / attempts)
+    return (max(0.0, float(centre - half)), min(1.0, float(centre + half)))
+
+
+ADJUST_VARIANTS = ("none", "head_local", "near_local", "near_global")
+
+
+def adjust_rows(kind: str, index: int, pose_noise: tuple[float, float], camera_px: tuple[int, int],
+                planners: tuple[str, ...] = PLANNERS, variants: tuple[str, ...] = ADJUST_VARIANTS,
+                noises: tuple[bool, ...] = (False, True)) -> list[dict]:
     from core.planners import get_planner
     from core.planners.adjust import AdjustStage
     from core.transforms import make_transform
@@ -117,7 +135,7 @@ def adjust_rows(kind: str, index: int, pose_noise: tuple[float, float], camera_p
         noise_config = PerturbationConfig(position_rms=pose_noise[0], angle_rms=float(np.deg2rad(pose_noise[1])), friction_range=(1.0, 1.0))
         noise = sample_perturbation(np.random.default_rng([SCENE_SEED, index, KINDS.index(kind)]), noise_config).T_grasp_perturbed
         with build_world(scene) as world:
-            for planner_name in PLANNERS:
+            for planner_name in planners:
                 started = time.perf_counter()
                 grasps = get_planner(planner_name).plan(scene, seed=0)
                 plan_s = time.perf_counter() - started
@@ -125,30 +143,34 @@ def adjust_rows(kind: str, index: int, pose_noise: tuple[float, float], camera_p
                 base = {"kind": kind, "index": index, "scene": scene.name, "planner": planner_name, "plan_s": round(plan_s, 3)}
                 if i is None or not_executable(grasps, i):
                     reason = "no_candidates" if i is None else not_executable(grasps, i)
-                    for noisy in (False, True):
-                        for variant in ("none", "head_local", "near_local", "near_global"):
+                    for noisy in noises:
+                        for variant in variants:
                             rows.append({**base, "noise": noisy, "variant": variant, "success": False, "reason": reason,
                                          "adjust_status": "", "adjust_s": 0.0, "shift_mm": 0.0})
                     continue
                 T, width = grasps.T_world_grasp[i], float(grasps.width[i])
-                stage = AdjustStage("local", limit=None)
-                one = grasps.subset([i])
-                started = time.perf_counter()
-                head, head_results = stage.adjust(scene, one)
-                head_s = time.perf_counter() - started
-                head_status = next(iter(head_results.values())).status
-                for noisy in (False, True):
+                if "head_local" in variants:
+                    stage = AdjustStage("local", limit=None)
+                    started = time.perf_counter()
+                    head, head_results = stage.adjust(scene, grasps.subset([i]))
+                    head_s = time.perf_counter() - started
+                    head_status = next(iter(head_results.values())).status
+                for noisy in noises:
                     P = noise if noisy else make_transform()
                     T_exec = T @ P
-                    ok, reason = execute(world, T_exec, width)
-                    rows.append({**base, "noise": noisy, "variant": "none", "success": ok, "reason": reason,
-                                 "adjust_status": "", "adjust_s": 0.0, "shift_mm": 0.0})
-                    T_head = head.T_world_grasp[0] @ P
-                    ok, reason = execute(world, T_head, float(head.width[0]))
-                    rows.append({**base, "noise": noisy, "variant": "head_local", "success": ok, "reason": reason,
-                                 "adjust_status": head_status, "adjust_s": round(head_s, 3),
-                                 "shift_mm": round(1000 * float(np.linalg.norm(head.T_world_grasp[0][:3, 3] - T[:3, 3])), 2)})
+                    if "none" in variants:
+                        ok, reason = execute(world, T_exec, width)
+                        rows.append({**base, "noise": noisy, "variant": "none", "success": ok, "reason": reason,
+                                     "adjust_status": "", "adjust_s": 0.0, "shift_mm": 0.0})
+                    if "head_local" in variants:
+                        T_head = head.T_world_grasp[0] @ P
+                        ok, reason = execute(world, T_head, float(head.width[0]))
+                        rows.append({**base, "noise": noisy, "variant": "head_local", "success": ok, "reason": reason,
+                                     "adjust_status": head_status, "adjust_s": round(head_s, 3),
+                                     "shift_mm": round(1000 * float(np.linalg.norm(head.T_world_grasp[0][:3, 3] - T[:3, 3])), 2)})
                     for search in ("local", "global"):
+                        if f"near_{search}" not in variants:
+                            continue
                         started = time.perf_counter()
                         result, _ = adjust_near_field(world, T_exec, width, search, camera=camera, seed=index)
                         near_s = time.perf_counter() - started
@@ -330,8 +352,10 @@ def summarize(rows: list[dict], keys: tuple[str, ...]) -> list[dict]:
         for m in members:
             reasons[str(m["reason"])] += 1
         successes = sum(bool(m["success"]) for m in members)
+        low, high = wilson(successes, len(members))
         table.append({**dict(zip(keys, key)), "attempts": len(members), "successes": successes,
-                      "success_rate": round(successes / len(members), 4), "reasons": dict(sorted(reasons.items()))})
+                      "success_rate": round(successes / len(members), 4), "ci95": [round(low, 4), round(high, 4)],
+                      "reasons": dict(sorted(reasons.items()))})
     return table
 
 
@@ -339,6 +363,12 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("study", choices=("adjust", "captures", "pose", "spread", "teabox"))
     parser.add_argument("--scenes", type=int, default=20, help="scenes per kind")
+    parser.add_argument("--first", type=int, default=0, help="index of the first scene of each kind (to extend a study)")
+    parser.add_argument("--mode", choices=("floating", "arm"), default="floating", help="the floating hand or the Panda arm")
+    parser.add_argument("--planners", default=",".join(PLANNERS), help="adjust: planners to run")
+    parser.add_argument("--variants", default=",".join(ADJUST_VARIANTS), help="adjust: variants to run")
+    parser.add_argument("--noises", default="none,noisy", help="adjust: none, noisy or both")
+    parser.add_argument("--tag", default="", help="suffix of the output files (<study><tag>_attempts.csv)")
     parser.add_argument("--kinds", default=",".join(KINDS))
     parser.add_argument("--pose-noise", default="0.005,5", help="RMS metres,degrees of the execution noise")
     parser.add_argument("--captures", type=int, default=10)
@@ -348,6 +378,12 @@ def main() -> int:
     parser.add_argument("--out", type=Path, default=Path("docs/eval/issue15"))
     args = parser.parse_args()
     kinds = tuple(args.kinds.split(","))
+    MODE["robot"] = args.mode
+    planners = tuple(args.planners.split(","))
+    variants = tuple(args.variants.split(","))
+    noises = tuple({"none": False, "noisy": True}[n] for n in args.noises.split(","))
+    if unknown := [v for v in variants if v not in ADJUST_VARIANTS]:
+        raise SystemExit(f"--variants: unknown {unknown}; expected some of {ADJUST_VARIANTS}")
     position, angle = (float(v) for v in args.pose_noise.split(","))
     camera = tuple(int(v) for v in args.camera.split("x"))
     rows: list[dict] = []
@@ -389,25 +425,25 @@ def main() -> int:
         print(json.dumps(summary["rows"], indent=1))
         return 0
     for kind in kinds:
-        for index in range(args.scenes):
+        for index in range(args.first, args.first + args.scenes):
             if args.study == "adjust":
-                rows += adjust_rows(kind, index, (position, angle), camera)  # type: ignore[arg-type]
+                rows += adjust_rows(kind, index, (position, angle), camera, planners, variants, noises)  # type: ignore[arg-type]
             else:
                 rows += capture_rows(kind, index, args.captures, args.noise)
-            print(f"{kind} {index + 1}/{args.scenes} ({time.perf_counter() - started:.0f} s)", file=sys.stderr)
+            print(f"{kind} {index + 1 - args.first}/{args.scenes} ({time.perf_counter() - started:.0f} s)", file=sys.stderr)
     args.out.mkdir(parents=True, exist_ok=True)
-    with (args.out / f"{args.study}_attempts.csv").open("w", newline="") as handle:
+    with (args.out / f"{args.study}{args.tag}_attempts.csv").open("w", newline="") as handle:
         writer = csv.DictWriter(handle, fieldnames=list(rows[0]))
         writer.writeheader()
         writer.writerows(rows)
     keys = ("kind", "planner", "noise", "variant") if args.study == "adjust" else ("kind", "planner", "variant")
-    summary = {"study": args.study, "scenes_per_kind": args.scenes, "kinds": kinds, "seed": SCENE_SEED,
-               "mode": "floating", "pose_noise_rms_m_deg": [position, angle] if args.study == "adjust" else None,
+    summary = {"study": args.study, "scenes_per_kind": args.scenes, "first_scene": args.first, "kinds": kinds,
+               "seed": SCENE_SEED, "mode": args.mode, "pose_noise_rms_m_deg": [position, angle] if args.study == "adjust" else None,
                "hand_camera_px": list(camera) if args.study == "adjust" else None,
                "captures": args.captures if args.study == "captures" else None,
                "capture_noise": args.noise if args.study == "captures" else None,
                "cells": summarize(rows, keys), "overall": summarize(rows, keys[1:])}
-    (args.out / f"{args.study}_summary.json").write_text(json.dumps(summary, indent=1))
+    (args.out / f"{args.study}{args.tag}_summary.json").write_text(json.dumps(summary, indent=1))
     print(json.dumps(summary["overall"], indent=1))
     return 0
 

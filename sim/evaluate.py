@@ -41,6 +41,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from core.grasps import GraspSet, Prefilter
 from sim.backends import Backend
 
 RANKERS = ("heuristic", "random", "default")
@@ -49,7 +50,7 @@ CSV_FIELDS = (
     "round", "attempt", "scene", "key", "success", "reason", "sentence", "objects_left", "noise_mm", "noise_deg",
     "plan_s", "sim_s", "adjust_status", "adjust_mm",
 )
-NOT_ATTEMPTS = ("no_candidates", "no_attempt")  # rows that record why a round ran no grasp
+NOT_ATTEMPTS = ("no_candidates", "not_graspable", "no_attempt")  # rows that record why a round ran no grasp
 REMOVING = ("success", "wrong_object")  # reasons whose grasp took an object off the table
 FELL_OFF_MARGIN = 0.05  # m below the table top: the object left the table
 DEFAULT_PLANNER = "edge_pairs"
@@ -305,6 +306,16 @@ def _load_ranker(config: EvalConfig, feature_names: tuple[str, ...]) -> Any | No
     return load_model(model_path, feature_names=feature_names)
 
 
+def marked_reason(grasps: GraspSet, index: int) -> str:
+    """Why a ``NOT_GRASPABLE`` candidate is not executed (the centre-point planner's status), or its code."""
+    if "status" in grasps.feature_names and grasps.planner == "centre_point":
+        from core.planners.centre_point import STATUS_MEANINGS, status_of
+
+        status = status_of(grasps)[index]
+        return f"{status} ({STATUS_MEANINGS[status]})"
+    return Prefilter(int(grasps.prefilter[index])).name.lower()
+
+
 def run_round(config: EvalConfig, round_index: int) -> RoundResult:
     """All attempts of one round, as CSV-ready rows, with the scenes of its failed attempts."""
     from core.planners import get_planner
@@ -339,6 +350,11 @@ def run_round(config: EvalConfig, round_index: int) -> RoundResult:
                              "plan_s": plan_s, "sim_s": 0.0})
                 break
             best = int(order[0])
+            if grasps.prefilter[best] == Prefilter.NOT_GRASPABLE:  # seed 003: marked with its reason, never executed
+                rows.append({**row, "key": str(grasps.keys[best]), "success": False, "reason": "not_graspable",
+                             "sentence": f"The best candidate is marked: {marked_reason(grasps, best)}",
+                             "noise_mm": 0.0, "noise_deg": 0.0, "plan_s": plan_s, "sim_s": 0.0})
+                break
             T_world_grasp = executed_pose(config, round_index, attempt, grasps.T_world_grasp[best])
             noise_mm, noise_deg = _offset(grasps.T_world_grasp[best], T_world_grasp)
             width = float(grasps.width[best])
