@@ -56,6 +56,13 @@ class SetShowFrustum(Intent):
 
 
 @dataclass(frozen=True)
+class SetRectTop(Intent):
+    """How many of the CNN planner's rectangles the Images panel draws (``app.rect_overlay.TOP_OPTIONS``)."""
+
+    value: object
+
+
+@dataclass(frozen=True)
 class FrameObjects(Intent):
     """Move this client's camera to frame the scene's objects."""
 

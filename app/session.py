@@ -56,6 +56,7 @@ from app.panels.sim import SimPanel
 from app.permissions import Permission, Refused, TokenGate, check_labeler_name, refusal
 from app.planner_choice import PLANNER_OPTIONS
 from app.records import TRAIN_SAVE_BEST, TRAIN_SAVE_OPTIONS
+from app.rect_overlay import TOP_OPTIONS as RECT_TOP_OPTIONS
 from app.services import Services
 from app.state import (
     ADVANCE_MODES,
@@ -400,6 +401,17 @@ class Session:
         self.scene_panel.render(self.state)
         self.client.flush()
 
+    def on_set_rect_top(self, intent: i.SetRectTop) -> None:
+        self.require(Permission.VIEW, "CNN rectangles")
+        self.state.rect_top = validate.choice(intent.value, RECT_TOP_OPTIONS, "CNN rectangles")
+        self._show_rectangles()
+
+    def _show_rectangles(self) -> None:
+        """The CNN's rectangles on the Images panel, beside the scene's labeled ones (hidden for other planners)."""
+        state = self.state
+        cnn = state.grasps is not None and state.grasps.planner == "cnn" and state.grasps_scene is not None
+        self.scene_panel.show_rectangles(state, self.services.catalog.path(state.grasps_scene) if cnn else None)
+
     def on_frame_objects(self, intent: i.FrameObjects) -> None:
         self.require(Permission.VIEW, "Frame objects")
         if self.state.scene is not None:
@@ -521,6 +533,7 @@ class Session:
         self.inspection.render_key(None)
         self.inspector.clear()
         self._render_progress()
+        self._show_rectangles()
         index = index_of_key(state, key)
         if index is not None:
             self._select(index, share=False)
@@ -689,6 +702,8 @@ class Session:
         )
         self._show_adjustment(key)
         self.centre_point.show(centre_point_parts(grasps, index))
+        if grasps.planner == "cnn":
+            self._show_rectangles()
         self.client.flush()
         self._save_resume()
         if share:

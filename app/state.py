@@ -72,6 +72,7 @@ class ClientState:
     ranked: npt.NDArray[np.intp] = field(default_factory=lambda: np.zeros(0, dtype=np.intp))  # grasps.order()
     density: str = DEFAULT_DENSITY
     show_frustum: bool = False
+    rect_top: str = "top 5"  # CNN rectangles drawn on the Images panel (app.rect_overlay.TOP_OPTIONS)
     order: str = "score"
     selected: int | None = None
     # labeling

@@ -1,9 +1,11 @@
-"""The Scene panel: the scene dropdown, depth-filter switches, status line and images; and
-the scene's cloud, table and frustum in 3D."""
+"""The Scene panel: the scene dropdown, depth-filter switches, status line and images (with the
+CNN planner's rectangles, ``app.rect_overlay``); and the scene's cloud, table and frustum in 3D."""
 
 from __future__ import annotations
 
 import dataclasses
+import logging
+import os
 from dataclasses import dataclass
 
 import numpy as np
@@ -12,11 +14,14 @@ import viser
 
 from app import intents
 from app.markup import md_text
+from app.rect_overlay import CNN_PLANNER, TOP_OPTIONS, labeled_rectangles, rectangle_images
 from app.scene_view import ViewStyle, depth_false_colour, draw_scene, framing_view, view_camera
 from app.state import FILL_MODES, ClientState
 from app.widgets import Dispatch, on_press, on_value, show, show_options
+from core.errors import GraspLabError
 from core.scene import Scene
 
+logger = logging.getLogger("grasplab.app")
 GUI_IMAGE_WIDTH = 320  # px, images in the side panel are downsized to this width
 
 
@@ -41,6 +46,10 @@ class SceneGui:
     gui_depth: viser.GuiImageHandle
     gui_frame_objects: viser.GuiButtonHandle
     gui_frustum: viser.GuiCheckboxHandle
+    gui_rect_top: viser.GuiDropdownHandle  # how many CNN rectangles to draw
+    gui_rect_predicted: viser.GuiImageHandle
+    gui_rect_labeled: viser.GuiImageHandle
+    gui_rect_legend: viser.GuiMarkdownHandle
 
 
 class ScenePanel:
@@ -63,9 +72,20 @@ class ScenePanel:
             with gui.add_folder("Images", expand_by_default=False):
                 gui_rgb = gui.add_image(blank, label="RGB")
                 gui_depth = gui.add_image(blank, label="Depth (false colour)")
+                gui_rect_top = gui.add_dropdown(
+                    "CNN rectangles", TOP_OPTIONS, initial_value=TOP_OPTIONS[1], visible=False,
+                    hint="How many of the CNN's rectangles to draw, best first",
+                )
+                gui_rect_predicted = gui.add_image(blank, label="CNN rectangles (predicted)", format="png",
+                                                   visible=False)
+                gui_rect_labeled = gui.add_image(blank, label="Labeled rectangles", format="png", visible=False)
+                gui_rect_legend = gui.add_markdown("", visible=False)
         self.gui = SceneGui(
-            gui_scene, gui_status, gui_filtered, gui_median, gui_fill, gui_rgb, gui_depth, gui_frame_objects, gui_frustum
+            gui_scene, gui_status, gui_filtered, gui_median, gui_fill, gui_rgb, gui_depth, gui_frame_objects,
+            gui_frustum, gui_rect_top, gui_rect_predicted, gui_rect_labeled, gui_rect_legend,
         )
+        self._panel_rgb: np.ndarray | None = None  # the colour image as the panel shows it
+        self._panel_scale = 1.0  # panel px per scene px
         self._frustum: viser.CameraFrustumHandle | None = None
         self._style = ViewStyle()
         on_value(gui_scene, dispatch, lambda v: intents.OpenScene(v))
@@ -74,6 +94,7 @@ class ScenePanel:
         on_value(gui_filtered, dispatch, lambda v: intents.SetDepthFiltered(v))
         on_value(gui_median, dispatch, lambda v: intents.SetMedian(v))
         on_value(gui_fill, dispatch, lambda v: intents.SetFill(v))
+        on_value(gui_rect_top, dispatch, lambda v: intents.SetRectTop(v))
 
     def render(self, state: ClientState, names: list[str] | None = None) -> None:
         """Set the controls from the state."""
@@ -86,6 +107,7 @@ class ScenePanel:
         show(self.gui.gui_median, view.median)
         show(self.gui.gui_fill, view.fill)
         show(self.gui.gui_frustum, state.show_frustum)
+        show(self.gui.gui_rect_top, state.rect_top)
         if self._frustum is not None and self._frustum.visible != state.show_frustum:
             self._frustum.visible = state.show_frustum
 
@@ -121,7 +143,10 @@ class ScenePanel:
         """Draw the scene with this depth; frame the objects when ``frame_camera``."""
         self._style = style
         if frame_camera:
-            self.gui.gui_rgb.image = downsize(scene.rgb)
+            self._panel_rgb = downsize(scene.rgb)
+            self._panel_scale = self._panel_rgb.shape[1] / scene.rgb.shape[1]
+            self.gui.gui_rgb.image = self._panel_rgb
+            self._hide_rectangles()  # a new scene: its candidates are still being planned
             self.frame_objects(scene)
         with self.client.atomic():
             self._frustum = draw_scene(self.client.scene, scene, depth, style, show_frustum)
@@ -134,3 +159,35 @@ class ScenePanel:
             f"{' after filtering' if filtered else ' (raw)'} · {n_objects} object{'s' if n_objects != 1 else ''}"
         )
         self.client.flush()
+
+    def show_rectangles(self, state: ClientState, folder: str | os.PathLike[str] | None) -> None:
+        """Draw the CNN's rectangles (the best ``state.rect_top``, the selected one highlighted) and
+        the labeled ones of the scene ``folder`` beside them; hidden unless the candidates are the CNN's."""
+        grasps = state.grasps
+        if grasps is None or grasps.planner != CNN_PLANNER or self._panel_rgb is None:
+            self._hide_rectangles()
+            return
+        error = ""
+        try:
+            labeled = labeled_rectangles(folder)
+        except (GraspLabError, OSError, ValueError) as exc:  # a malformed cpos/cneg file: say so, draw the rest
+            logger.warning("labeled rectangles of %s: %s", folder, exc)
+            text = str(exc).replace(f"{os.fspath(folder)}{os.sep}", "")  # the file's name, not the server's path
+            labeled, error = None, f"\n\nLabeled rectangles not shown: {md_text(text)}"
+        images = rectangle_images(self._panel_rgb, self._panel_scale, grasps.keys, state.ranked, state.selected,
+                                  state.rect_top, labeled)
+        gui = self.gui
+        gui.gui_rect_predicted.image = images.predicted
+        if images.labeled is not None:
+            gui.gui_rect_labeled.image = images.labeled
+        gui.gui_rect_legend.content = images.legend + error
+        for handle, visible in ((gui.gui_rect_top, True), (gui.gui_rect_predicted, True),
+                                (gui.gui_rect_labeled, images.labeled is not None), (gui.gui_rect_legend, True)):
+            if handle.visible != visible:
+                handle.visible = visible
+
+    def _hide_rectangles(self) -> None:
+        gui = self.gui
+        for handle in (gui.gui_rect_top, gui.gui_rect_predicted, gui.gui_rect_labeled, gui.gui_rect_legend):
+            if handle.visible:
+                handle.visible = False
