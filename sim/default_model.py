@@ -479,6 +479,7 @@ def build_default_model(config: DefaultModelConfig | None = None) -> dict[str, A
                        "top1_success": top1_success(plans, heuristic, book)})
         seconds["seed_round"] = time.perf_counter() - step
         fit = None
+        rounds_started = time.perf_counter()
         for round_ in range(1, config.rounds + 2):
             step = time.perf_counter()
             n_before = book.n_labels()
@@ -502,7 +503,7 @@ def build_default_model(config: DefaultModelConfig | None = None) -> dict[str, A
             })
             logger.info("round %d: %s, CV NDCG@10 %.3f, top-1 success %.3f", round_, rounds[-1]["ranker"],
                         fit.cv_ndcg, rounds[-1]["top1_success"]["all"])
-        seconds["rounds"] = time.perf_counter() - step
+        seconds["rounds"] = time.perf_counter() - rounds_started
     assert fit is not None
     config.model_path.parent.mkdir(parents=True, exist_ok=True)
     save_model(fit.model, config.model_path)

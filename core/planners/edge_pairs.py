@@ -19,8 +19,11 @@ contact pixels, never on the sampling seed or on which other pairs were sampled.
 from __future__ import annotations
 
 import logging
+import os
+import threading
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from functools import partial
 from typing import Any
 
 import numpy as np
@@ -63,6 +66,7 @@ from core.sweep import CloudIndex, SweepConfig
 logger = logging.getLogger(__name__)
 
 PLANNER_NAME = "edge_pairs"
+PARALLEL_MIN_PAIRS = 2_000  # below this, a thread costs more than the overlap gains
 FEATURE_CHUNK_SIZE = 50_000  # pairs per feature chunk: line profiles are (chunk, samples) arrays
 Progress = Callable[[float, str], None]
 # Progress fractions at the end of each stage (for GUI progress bars).
@@ -169,6 +173,35 @@ def surviving_pairs(
     return np.concatenate(kept_i), np.concatenate(kept_j)
 
 
+def side_by_side(first: Callable[[], Any], second: Callable[[], Any], parallel: bool = True) -> tuple[Any, Any]:
+    """``(first(), second())``, the first in a thread of its own while the second runs here.
+
+    The 42 features and the hand fit are independent and both spend most of their time in
+    numpy and cKDTree code that releases the GIL, so on two cores they overlap. The results
+    are the same as running them one after the other. An exception in either is raised here.
+    A thread per call (not a pool) keeps forked worker processes safe.
+    """
+    if not parallel or (os.cpu_count() or 1) < 2:
+        return first(), second()
+    box: dict[str, Any] = {}
+
+    def run() -> None:
+        try:
+            box["value"] = first()
+        except BaseException as exc:  # re-raised in the caller's thread
+            box["error"] = exc
+
+    thread = threading.Thread(target=run, name="pair-features", daemon=True)
+    thread.start()
+    try:
+        other = second()
+    finally:
+        thread.join()
+    if "error" in box:
+        raise box["error"]
+    return box["value"], other
+
+
 def grasps_for_pairs(
     context: FeatureContext,
     contacts: ContactTable,
@@ -200,10 +233,13 @@ def grasps_for_pairs(
     for begin in range(0, n, FEATURE_CHUNK_SIZE):
         ci = np.asarray(i[begin : begin + FEATURE_CHUNK_SIZE], dtype=np.intp)
         cj = np.asarray(j[begin : begin + FEATURE_CHUNK_SIZE], dtype=np.intp)
-        features = pair_features(context, contacts, ci, cj, config.gripper)
         xyz1, xyz2 = contacts.xyz[ci], contacts.xyz[cj]
         contacts_world = np.stack([xyz1, xyz2], axis=1)
-        fit = fit_hand(cloud, top_down_poses(xyz1, xyz2), contacts_world, context.table_z, config.sweep)
+        features, fit = side_by_side(
+            partial(pair_features, context, contacts, ci, cj, config.gripper),
+            partial(fit_hand, cloud, top_down_poses(xyz1, xyz2), contacts_world, context.table_z, config.sweep),
+            parallel=ci.shape[0] >= PARALLEL_MIN_PAIRS,
+        )
         codes = prefilter_codes(
             features[:, _COL_WIDTH], features[:, _COL_HEIGHTS], features[:, _COL_SPHERES], 0.5 * (xyz1 + xyz2),
             context.robot_origin, config.candidates, approach_collision=fit.collides,

@@ -188,3 +188,33 @@ def test_explain_agrees_with_the_grasp_set(cluttered, cluttered_plan, small_samp
     assert details["spheres"]["centres"].shape == (3, 3)
     assert {f["rating"] for f in details["features"]} <= {"green", "yellow", "red", None}
     assert details["prefilter"] in Prefilter.__members__
+
+
+def test_features_beside_the_hand_fit_give_the_serial_result(cluttered: Scene, small_sample_config, monkeypatch) -> None:
+    import core.planners.edge_pairs as edge_pairs
+
+    assert small_sample_config.candidates.sample_size >= edge_pairs.PARALLEL_MIN_PAIRS  # the thread runs
+    threaded = plan(cluttered, small_sample_config, seed=3)
+    monkeypatch.setattr(edge_pairs, "PARALLEL_MIN_PAIRS", 10**9)
+    serial = plan(cluttered, small_sample_config, seed=3)
+    assert list(threaded.keys) == list(serial.keys)
+    np.testing.assert_array_equal(threaded.features, serial.features)
+    np.testing.assert_array_equal(threaded.T_world_grasp, serial.T_world_grasp)
+    np.testing.assert_array_equal(threaded.prefilter, serial.prefilter)
+
+
+def test_side_by_side_returns_both_in_order_and_raises_the_thread_error() -> None:
+    from core.planners.edge_pairs import side_by_side
+
+    assert side_by_side(lambda: "first", lambda: "second") == ("first", "second")
+    assert side_by_side(lambda: 1, lambda: 2, parallel=False) == (1, 2)
+
+    def broken() -> None:
+        raise ValueError("features: wrong shape")
+
+    with pytest.raises(ValueError, match="features: wrong shape"):
+        side_by_side(broken, lambda: 2)
+    ran = []
+    with pytest.raises(KeyError):  # the second's error comes through too, after the thread is joined
+        side_by_side(lambda: ran.append("first"), lambda: {}["missing"])
+    assert ran == ["first"]
