@@ -74,9 +74,11 @@ def object_mesh(urdf: str, scale: float) -> trimesh.Trimesh:
 
 def robot_configuration(trace: SimTrace, frame: int, n_actuated: int) -> np.ndarray:
     """The actuated joint values of a frame: arm joints (if any) then the finger; the project's
-    three-finger hand repeats its (proximal, distal) pair on each of its three fingers."""
+    hands (floating or on the arm) as ``sim.hands.replay_configuration`` orders them."""
     if trace.robot_urdf.startswith(PROJECT_PREFIX):
-        return np.tile(trace.fingers[frame], 3)[:n_actuated] if n_actuated else np.zeros(0)
+        from sim.hands import replay_configuration
+
+        return replay_configuration(trace.mode, trace.arm_joints[frame], trace.fingers[frame], n_actuated)
     fingers = trace.fingers[frame, :1]
     if n_actuated == 1:
         return fingers

@@ -570,7 +570,7 @@ class Services:
     def simulate(self, name: str, T_world_grasp: npt.NDArray[np.float64], width: float, mode: str,
                  kind: str = "two_finger"):
         """Run one grasp of a catalogue scene in a worker process on its ``kind``'s hand; return its
-        GraspOutcome (suction and three fingers run floating only)."""
+        GraspOutcome (every hand runs floating or on the arm)."""
         from sim.execute_kinds import simulate_candidate
 
         scene = self.catalog.load(name)

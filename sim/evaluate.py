@@ -58,6 +58,7 @@ VGN_OBJECTS_PER_ROUND = 5  # VGN's clutter-removal rounds place 5 objects (packe
 GALLERY_LIMIT = 50  # failures kept in the gallery per run
 ADJUST_SEARCHES = ("none", "local", "global")  # seed 004's searches (sim.hand_camera)
 ADJUST_VIEWS = ("near", "head")
+HANDS = ("two_finger", "three_finger")  # EvalConfig.hand: a hand every grasp runs on, whatever its kind
 
 
 @dataclass(frozen=True)
@@ -72,7 +73,10 @@ class EvalConfig:
             shipped model) or a path to a saved model JSON.
         mode: ``arm`` or ``floating``.
         planner: registry name of the planner (``core.planners.get_planner``); each
-            grasp runs on its kind's hand (suction and three fingers: floating only).
+            grasp runs on its kind's hand (floating or on the arm).
+        hand: None, or run every grasp on this hand instead (``two_finger`` or
+            ``three_finger``: e.g. the CNN's or the edge pairs' top-down grasps on the
+            three-finger hand, at the same pose and width).
         objects_per_round: objects placed in a packed or pile round (VGN: 5); a
             single round has one. Overrides the generator's ranges (3-6, 4-8), which
             the shipped scenes keep.
@@ -96,6 +100,7 @@ class EvalConfig:
     ranker: str = "heuristic"
     mode: str = "arm"
     planner: str = DEFAULT_PLANNER
+    hand: str | None = None
     objects_per_round: int = VGN_OBJECTS_PER_ROUND
     pose_noise: tuple[float, float] | None = None
     adjust: str = "none"
@@ -122,7 +127,9 @@ class EvalConfig:
             raise ValueError(
                 f"EvalConfig.ranker: expected one of {RANKERS} or a model file, got {self.ranker!r}"
             )
-        _check_planner(self.planner, self.mode)
+        _check_planner(self.planner)
+        if self.hand is not None and self.hand not in HANDS:
+            raise ValueError(f"EvalConfig.hand: expected None or one of {HANDS}, got {self.hand!r}")
         if self.adjust not in ADJUST_SEARCHES:
             raise ValueError(f"EvalConfig.adjust: expected one of {ADJUST_SEARCHES}, got {self.adjust!r}")
         if self.adjust_view not in ADJUST_VIEWS:
@@ -144,10 +151,12 @@ class EvalConfig:
 
     @property
     def stem(self) -> str:
-        """The run's file name stem: ``<kind>_<ranker>_<mode>``, then planner, noise and adjustment if set."""
+        """The run's file name stem: ``<kind>_<ranker>_<mode>``, then planner, hand, noise and adjustment if set."""
         parts = [self.kind, self.label, self.mode]
         if self.planner != DEFAULT_PLANNER:
             parts.append(self.planner)
+        if self.hand is not None:
+            parts.append(self.hand)
         if self.pose_noise is not None:
             parts.append(f"noise{1000 * self.pose_noise[0]:g}mm{self.pose_noise[1]:g}deg")
         if self.adjust != "none":
@@ -155,19 +164,14 @@ class EvalConfig:
         return "_".join(parts)
 
 
-def _check_planner(name: str, mode: str) -> None:
-    """ValueError unless ``name`` is a registered planner whose grasps run in ``mode``
-    (suction and three-finger hands, and GPA's mixed sets, run floating only)."""
+def _check_planner(name: str) -> None:
+    """ValueError unless ``name`` is a registered planner (every kind's hand runs in both modes:
+    the suction cup and the three-finger hand are mounted on the arm by ``sim.hands.MountedTool``)."""
     from core.planners import planner_entries
 
     entries = {entry.name: entry for entry in planner_entries()}
     if name not in entries:
         raise ValueError(f"EvalConfig.planner: unknown planner {name!r}; expected one of {sorted(entries)}")
-    if entries[name].kind != "two_finger" and mode != "floating":
-        raise ValueError(
-            f"EvalConfig.planner: {name!r} makes {entries[name].kind} grasps, which run floating only; "
-            "use --mode floating"
-        )
 
 
 def _model_path(ranker: str) -> Path | None:
@@ -369,7 +373,7 @@ def run_round(config: EvalConfig, round_index: int) -> RoundResult:
                         config.adjust, config.adjust_view, config.mode, seed=attempt,
                     )
                     adjusted = {"adjust_status": summary["status"], "adjust_mm": summary["shift_mm"]}
-                kind = str(candidate_kinds(grasps)[best])  # GPA sets mix suction, three and two fingers
+                kind = config.hand or str(candidate_kinds(grasps)[best])  # GPA sets mix suction, three and two fingers
                 outcome = execute_candidate(world, kind, T_world_grasp, width, mode=config.mode, seed=config.seed)
                 ids = [obj.id for obj in world.objects]
                 poses = dict(zip(ids, world.object_poses()))

@@ -23,20 +23,39 @@ Three fingers: the open hand approaches, the underactuated fingers close until
 contact (bounded torques), and at least two fingers must touch one object
 (``empty`` otherwise) before the lift.
 
-Only floating mode is simulated for these two hands; arm mode is refused with a
-ValueError (mounting them on the Panda arm is left for later).
+Both hands run floating (``sim.hands.SuctionCup`` / ``ThreeFingerHand`` on a fixed
+constraint) or on the Panda arm (``sim.hands.MountedTool``: the tool in place of the Panda
+hand, the arm following IK waypoints of the straight motions like ``execute_grasp``; the
+cup is tried turned 0/90/180/270 deg and the three-finger hand 0/120/240 deg about the
+approach, the same grasp, when the wrist cannot reach the first). Outcomes carry the
+two-finger hand's fields (``phase``, ``touched``, ``height``, ``grasped_object``,
+``dropped``) and a ``SimTrace`` whose robot reference names the hand
+(``sim.hands.*_ROBOT_URDF``).
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
+from scipy.spatial.transform import Rotation
 
 from core.transforms import make_transform
-from sim.execute import ExecuteConfig, GraspOutcome, _smoothstep, execute_grasp
-from sim.hands import SuctionCup, ThreeFingerHand
+from sim.execute import (
+    ExecuteConfig,
+    GraspOutcome,
+    _contact_detail,
+    _plan_arm,
+    _smoothstep,
+    _straight_line,
+    _touched_names,
+    _Trial,
+    execute_grasp,
+    object_name,
+)
+from sim.hands import MountedTool, SuctionCup, ThreeFingerHand
 from sim.robot import pose_to_pybullet, pybullet_to_pose, within_reach
 from sim.trace import SimTrace
 from sim.world import World
@@ -44,6 +63,9 @@ from sim.world import World
 KINDS = ("two_finger", "suction", "three_finger")
 SEAL_RAYS_RIM = 8  # rays on the cup rim (plus one at the centre)
 RAY_REACH = 0.03  # m, rays start and end this far either side of the cup lip
+# Turns about the approach axis that leave each hand's grasp the same (tried in arm mode).
+SYMMETRIES = {"suction": (0.0, 90.0, 180.0, 270.0), "three_finger": (0.0, 120.0, 240.0)}
+Hand = SuctionCup | ThreeFingerHand | MountedTool
 
 
 @dataclass(frozen=True)
@@ -89,26 +111,29 @@ class SuctionSimConfig:
 class _Recorder:
     """Frames of a trial every ``every`` steps (the ``SimTrace`` of sim.trace)."""
 
-    def __init__(self, world: World, hand: SuctionCup | ThreeFingerHand, every: int, enabled: bool):
-        self.world, self.hand, self.every, self.enabled = world, hand, every, enabled
+    def __init__(self, world: World, hand: Hand, every: int):
+        self.world, self.hand, self.every = world, hand, every
         self.steps: list[int] = []
+        self.arm: list[np.ndarray] = []
         self.base: list[np.ndarray] = []
         self.fingers: list[np.ndarray] = []
         self.objects: list[np.ndarray] = []
 
     def capture(self, step: int, force: bool = False) -> None:
-        if not self.enabled or (not force and step % self.every) or (self.steps and self.steps[-1] == step):
+        if (not force and step % self.every) or (self.steps and self.steps[-1] == step):
             return
         self.steps.append(step)
+        self.arm.append(self.hand.arm_joints())
         self.base.append(self.hand.base_pose())
         self.fingers.append(self.hand.finger_positions())
         self.objects.append(self.world.object_poses())
 
-    def trace(self, T_world_grasp: np.ndarray, width: float, outcome: dict) -> SimTrace:
+    def finish(self, T_world_grasp: np.ndarray, width: float, outcome: dict) -> SimTrace:
         objects = self.world.objects
         return SimTrace(
-            mode="floating", robot_urdf=self.hand.robot_urdf, dt=float(self.world.config.dt),
-            frame_steps=np.array(self.steps, dtype=np.int64), arm_joints=np.full((len(self.steps), 7), np.nan),
+            mode=self.hand.mode, robot_urdf=self.hand.robot_urdf, dt=float(self.world.config.dt),
+            frame_steps=np.array(self.steps, dtype=np.int64),
+            arm_joints=np.array(self.arm, dtype=np.float64).reshape(-1, 7),
             fingers=np.array(self.fingers, dtype=np.float64).reshape(-1, 2),
             T_world_base=np.array(self.base, dtype=np.float64).reshape(-1, 4, 4),
             object_poses=np.array(self.objects, dtype=np.float64).reshape(-1, len(objects), 4, 4),
@@ -123,34 +148,84 @@ class _Recorder:
         )
 
 
-class _HandTrial:
-    """Steps the world with one of the project's hands, records, reports outcomes."""
+class _HandTrial(_Trial):
+    """One trial of a project hand, floating or on the arm: plans the motions, moves, reports outcomes.
 
-    def __init__(self, world: World, hand: SuctionCup | ThreeFingerHand, T_world_grasp: np.ndarray, width: float,
-                 config: ExecuteConfig, record: bool):
-        self.world, self.hand, self.config = world, hand, config
+    ``plan`` fixes the three poses (pregrasp, the approach's end, the lift's end) and, on
+    the arm, their IK waypoints; ``approach`` and ``lift`` then run them, and ``finish``
+    makes the outcome (with the trace when recorded) like ``execute_grasp``'s.
+    """
+
+    def __init__(self, world: World, hand: Hand, T_world_grasp: np.ndarray, width: float,
+                 config: ExecuteConfig, record: bool, seed: int):
+        super().__init__(world, hand, config, False)  # type: ignore[arg-type]
+        self.hand = hand
         self.T_world_grasp, self.width = T_world_grasp, width
-        self.steps = 0
+        self.rng = np.random.default_rng(seed)
         every = max(1, round(1.0 / (config.frame_hz * world.config.dt)))
-        self.recorder = _Recorder(world, hand, every, record)
+        self.recorder = _Recorder(world, hand, every) if record else None  # type: ignore[assignment]
         self.target = world.object_under(T_world_grasp[:3, 3])
         self.heights_before = world.object_heights()
         self.object_bodies = {obj.body: obj.id for obj in world.objects}
+        self.approach_path: list[np.ndarray] = []
+        self.lift_path: list[np.ndarray] = []
+        self.on_step: Callable[[], None] | None = None  # called after each step (the seal's watch)
 
     def step(self) -> None:
-        self.world.step()
-        self.steps += 1
-        self.recorder.capture(self.steps)
+        super().step()
+        if self.on_step is not None:
+            self.on_step()
 
-    def settle(self, steps: int) -> None:
-        for _ in range(steps):
-            self.step()
+    # ------------------------------------------------------------------ planning and motion
+    def plan(self, T_approach_end: np.ndarray, T_lift: np.ndarray) -> str:
+        """Fix the motions: pregrasp -> ``T_approach_end`` -> ``T_lift`` (grasp frames); "" or why not.
 
-    def touching(self) -> set[int]:
-        return {c[2] for c in self.hand.contacts() if c[8] <= self.config.contact_distance}
+        Floating: each pose within the Panda's reach. Arm: IK waypoints along both straight
+        lines, for the grasp or one of its symmetric turns about the approach.
+        """
+        config, hand = self.config, self.hand
+        T_pregrasp = self.T_world_grasp @ make_transform(t=[0.0, 0.0, -config.pregrasp_distance])
+        if not isinstance(hand, MountedTool):
+            self.poses = [T @ hand.T_grasp_hand for T in (T_pregrasp, T_approach_end, T_lift)]
+            if not all(within_reach(self.world.scene.T_world_robot, T) for T in self.poses):
+                return "outside the Panda's reach from T_world_robot"
+            return ""
+        hand.unpark()
+        for degrees in SYMMETRIES[hand.kind]:
+            turn = make_transform(Rotation.from_euler("z", degrees, degrees=True).as_matrix())
+            approach = _straight_line(T_pregrasp @ turn, T_approach_end @ turn, config.waypoint_spacing)
+            lift = _straight_line(T_approach_end @ turn, T_lift @ turn, config.waypoint_spacing)
+            path = _plan_arm(hand, [T @ hand.T_grasp_hand for T in approach + lift[1:]], self.rng)
+            if path is not None:
+                self.approach_path, self.lift_path = path[: len(approach)], path[len(approach) - 1:]
+                return ""
+        return "no IK solution within 5 mm / 3 deg"
 
-    def move(self, T_from: np.ndarray, T_to: np.ndarray, steps: int, stop_on_contact: bool) -> set[int]:
-        """Straight flange motion; the bodies touched when it stopped on contact."""
+    def place(self) -> None:
+        """The hand at the pregrasp, at rest."""
+        if isinstance(self.hand, MountedTool):
+            self.hand.set_arm(self.approach_path[0])
+        else:
+            self.hand.teleport(self.poses[0])
+
+    def approach(self) -> dict[int, set[int]]:
+        """Pregrasp -> the approach's end, stopping on the first contact (returned)."""
+        if isinstance(self.hand, MountedTool):
+            return self.move_arm(self.approach_path, self.config.approach_steps, stop_on_contact=True)
+        return self.move_straight(self.poses[0], self.poses[1], self.config.approach_steps, True)
+
+    def lift(self) -> None:
+        """From where the hand is to the lift's end (no contact stop)."""
+        hand = self.hand
+        if isinstance(hand, MountedTool):
+            self.move_arm([hand.arm_joints(), *self.lift_path[1:]], self.config.lift_steps, stop_on_contact=False)
+        else:
+            self.move_straight(hand.T_world_hand(), self.poses[2], self.config.lift_steps, False)
+
+    def move_straight(self, T_from: np.ndarray, T_to: np.ndarray, steps: int,
+                      stop_on_contact: bool) -> dict[int, set[int]]:
+        """Straight flange motion of a floating hand; the contacts when it stopped on one."""
+        assert not isinstance(self.hand, MountedTool)
         for k in range(1, steps + 1):
             T = T_to.copy()
             s = _smoothstep(k / steps)
@@ -158,47 +233,62 @@ class _HandTrial:
             self.hand.command_hand(T)
             self.step()
             if stop_on_contact:
-                touching = self.touching()
+                touching = self.robot_contacts()
                 if touching:
                     return touching
-        return set()
+        return {}
 
-    def finish(self, reason: str, lifted: int | None = None, rise: float = 0.0, detail: str = "") -> GraspOutcome:
-        outcome = GraspOutcome(success=reason == "success", reason=reason, mode="floating",
+    # ------------------------------------------------------------------ outcomes
+    def finish(self, reason: str, phase: str, lifted: int | None = None, rise: float = 0.0, detail: str = "",
+               **extra) -> GraspOutcome:
+        outcome = GraspOutcome(success=reason == "success", reason=reason, mode=self.hand.mode,
                                target_object=self.target, lifted_object=lifted, rise=rise, steps=self.steps,
-                               detail=detail)
-        if not self.recorder.enabled:
+                               detail=detail, phase=phase, **extra)
+        if self.recorder is None:
             return outcome
-        self.recorder.capture(self.steps, force=True)
-        trace = self.recorder.trace(self.T_world_grasp, self.width, outcome.to_dict())
+        self.capture(force=True)
+        trace = self.recorder.finish(self.T_world_grasp, self.width, outcome.to_dict())
         return GraspOutcome(**{**outcome.__dict__, "trace": trace})
 
-    def held_result(self, held_bodies: set[int]) -> GraspOutcome:
-        """The outcome after the hold, from the bodies still held."""
+    def collided(self, touching: dict[int, set[int]], phase: str) -> GraspOutcome:
+        """A ``collision`` outcome with what touched what, how far above the grasp pose."""
+        height = float((self.T_world_grasp[:3, 3] - self.hand.T_world_tcp()[:3, 3]) @ self.T_world_grasp[:3, 2])
+        return self.finish("collision", phase, detail=_contact_detail(self.world, self.hand, touching, phase, height),
+                           touched=_touched_names(self.world, touching), height=height)
+
+    def held_result(self, held_bodies: set[int], grasped: int | None) -> GraspOutcome:
+        """The outcome after the hold, from the bodies still held (``grasped``: the body gripped)."""
         rise = self.world.object_heights() - self.heights_before
+        grasped_id = self.object_bodies.get(grasped) if grasped is not None else None
         candidates = [(float(rise[i]), obj.id) for i, obj in enumerate(self.world.objects) if obj.body in held_bodies]
         if not candidates:
-            return self.finish("slipped", detail="nothing held after the lift")
+            grasped_rise = float(rise[[o.id for o in self.world.objects].index(grasped_id)]) \
+                if grasped_id is not None else 0.0
+            name = object_name(grasped_id) if grasped_id is not None else "the object"
+            return self.finish("slipped", "lift", rise=grasped_rise, grasped_object=grasped_id, dropped=True,
+                               detail=f"{name} left the hand during the lift (rose {grasped_rise:.3f} m)")
         best_rise, best_id = max(candidates)
         if best_rise < self.config.success_rise:
-            return self.finish("slipped", rise=best_rise, detail=f"object {best_id} rose only {best_rise:.3f} m")
+            return self.finish("slipped", "lift", rise=best_rise, grasped_object=best_id,
+                               detail=f"{object_name(best_id)} rose only {best_rise:.3f} m "
+                                      f"(needs {self.config.success_rise:.3f} m)")
         if self.target is not None and best_id != self.target:
-            return self.finish("wrong_object", lifted=best_id, rise=best_rise,
-                               detail=f"lifted {best_id}, aimed at {self.target}")
-        return self.finish("success", lifted=best_id, rise=best_rise)
+            return self.finish("wrong_object", "lift", lifted=best_id, rise=best_rise, grasped_object=best_id,
+                               detail=f"lifted {object_name(best_id)}, aimed at {object_name(self.target)}")
+        return self.finish("success", "lift", lifted=best_id, rise=best_rise, grasped_object=best_id)
 
 
 def _prepare(world: World, kind: str, T_world_grasp: np.ndarray, width: float, config: ExecuteConfig,
-             friction_scale: float, record: bool) -> tuple[_HandTrial, np.ndarray, np.ndarray, np.ndarray]:
+             mode: str, friction_scale: float, record: bool, seed: int) -> _HandTrial:
     world.begin_trial("floating", friction_scale)  # restores the initial state (and parks the Panda)
-    hand = SuctionCup(world.client) if kind == "suction" else ThreeFingerHand(world.client)
-    if isinstance(hand, ThreeFingerHand):
-        for link in hand.finger_links:
-            world.client.changeDynamics(hand.body, link, lateralFriction=1.0 * friction_scale)
-    trial = _HandTrial(world, hand, T_world_grasp, width, config, record)
-    T_pregrasp = T_world_grasp @ make_transform(t=[0.0, 0.0, -config.pregrasp_distance])
-    T_lift = make_transform(t=[0.0, 0.0, config.lift_height]) @ T_world_grasp
-    return trial, T_pregrasp, T_lift, hand.T_grasp_hand
+    hand: Hand
+    if mode == "arm":
+        hand = MountedTool(world.client, world.robot_config, world.scene.T_world_robot, kind)
+    else:
+        hand = SuctionCup(world.client) if kind == "suction" else ThreeFingerHand(world.client)
+    for link in hand.finger_links:
+        world.client.changeDynamics(hand.body, link, lateralFriction=1.0 * friction_scale)
+    return _HandTrial(world, hand, T_world_grasp, width, config, record, seed)
 
 
 def seal_check(world: World, T_world_grasp: np.ndarray, target_body: int | None,
@@ -236,99 +326,103 @@ def seal_check(world: World, T_world_grasp: np.ndarray, target_body: int | None,
 
 def execute_suction(world: World, T_world_grasp: npt.ArrayLike, seed: int = 0, config: ExecuteConfig | None = None,
                     suction: SuctionSimConfig | None = None, friction_scale: float = 1.0,
-                    record: bool = False) -> GraspOutcome:
-    """One floating suction trial (see the module docstring); ``seed`` is unused (physics is deterministic)."""
-    del seed
+                    record: bool = False, mode: str = "floating") -> GraspOutcome:
+    """One suction trial, floating or on the arm (see the module docstring); ``seed`` seeds the IK restarts."""
     config, suction = config or ExecuteConfig(), suction or SuctionSimConfig()
     T_world_grasp = np.asarray(T_world_grasp, dtype=np.float64)
-    trial, T_pregrasp, T_lift, T_grasp_hand = _prepare(world, "suction", T_world_grasp, 2 * suction.cup_radius,
-                                                       config, friction_scale, record)
+    trial = _prepare(world, "suction", T_world_grasp, 2 * suction.cup_radius, config, mode, friction_scale,
+                     record, seed)
     hand, client = trial.hand, world.client
-    if not all(within_reach(world.scene.T_world_robot, T @ T_grasp_hand) for T in (T_pregrasp, T_world_grasp, T_lift)):
-        return trial.finish("unreachable", detail="outside the Panda's reach from T_world_robot")
-    hand.teleport(T_pregrasp @ T_grasp_hand)
-    trial.recorder.capture(0, force=True)
+    T_end = T_world_grasp @ make_transform(t=[0.0, 0.0, suction.overshoot])
+    T_lift = make_transform(t=[0.0, 0.0, config.lift_height]) @ T_end
+    why = trial.plan(T_end, T_lift)
+    if why:
+        return trial.finish("unreachable", "plan", detail=why)
+    trial.place()
+    trial.capture(force=True)
     client.performCollisionDetection()
-    if trial.touching():
-        return trial.finish("collision", detail=f"at the pregrasp, touching bodies {sorted(trial.touching())}")
+    touching = trial.robot_contacts()
+    if touching:
+        return trial.collided(touching, "pregrasp")
     target_body = next((o.body for o in world.objects if o.id == trial.target), None)
     broken = seal_check(world, T_world_grasp, target_body, suction)
-    T_end = T_world_grasp @ make_transform(t=[0.0, 0.0, suction.overshoot])
-    touching = trial.move(T_pregrasp @ T_grasp_hand, T_end @ T_grasp_hand, config.approach_steps, True)
+    touching = trial.approach()
     if not touching:
-        return trial.finish("empty", detail="the cup reached the grasp pose touching nothing")
-    lip = (hand.T_world_hand() @ hand.T_hand_grasp)[:3, 3]
-    short = float(np.dot(T_world_grasp[:3, 3] - lip, T_world_grasp[:3, 2]))
-    objects = touching & set(trial.object_bodies)
-    if short > suction.contact_window or not objects:
-        return trial.finish("collision", detail=f"touched bodies {sorted(touching)} {short * 1000:.0f} mm before the grasp point")
+        return trial.finish("empty", "approach", detail="the cup reached the grasp pose touching nothing")
+    short = float(np.dot(T_world_grasp[:3, 3] - hand.T_world_tcp()[:3, 3], T_world_grasp[:3, 2]))
+    objects = set(touching) & set(trial.object_bodies)
+    by_tool = all(links <= {hand.tool_link} for links in touching.values())
+    if short > suction.contact_window or not objects or not by_tool:
+        return trial.collided(touching, "approach")
     if broken:
-        return trial.finish("empty", detail=f"no seal: {broken}")
+        return trial.finish("empty", "close", detail=f"no seal: {broken}")
     body = target_body if target_body in objects else min(objects)
-    T_world_cup = hand.T_world_hand()
+    T_world_tool_com = hand.T_world_hand() @ hand.T_tool_com()
     position, quat = client.getBasePositionAndOrientation(body)
-    T_cup_object = np.linalg.inv(T_world_cup @ hand._T_link_com) @ pybullet_to_pose(position, quat)
+    T_cup_object = np.linalg.inv(T_world_tool_com) @ pybullet_to_pose(position, quat)
     child_position, child_quat = pose_to_pybullet(np.linalg.inv(T_cup_object))
-    seal = client.createConstraint(hand.body, -1, body, -1, client.JOINT_FIXED, [0, 0, 0], [0, 0, 0],
+    seal = client.createConstraint(hand.body, hand.tool_link, body, -1, client.JOINT_FIXED, [0, 0, 0], [0, 0, 0],
                                    child_position, childFrameOrientation=child_quat)
     client.changeConstraint(seal, maxForce=suction.force_limit)
-    at_limit = 0
-    sealed = True
-    T_start = hand.T_world_hand()
-    T_top = make_transform(t=[0.0, 0.0, config.lift_height]) @ T_start
-    for k in range(1, config.lift_steps + config.hold_steps + 1):
-        if k <= config.lift_steps:
-            T = T_top.copy()
-            s = _smoothstep(k / config.lift_steps)
-            T[:3, 3] = (1 - s) * T_start[:3, 3] + s * T_top[:3, 3]
-            hand.command_hand(T)
-        trial.step()
-        if sealed:
-            force = float(np.linalg.norm(client.getConstraintState(seal)[:3]))
-            at_limit = at_limit + 1 if force >= 0.98 * suction.force_limit else 0
-            if at_limit >= suction.break_steps:
-                client.removeConstraint(seal)
-                sealed = False
-    if not sealed:
+    state = {"at_limit": 0, "sealed": True}
+
+    def watch_seal() -> None:
+        if not state["sealed"]:
+            return
+        force = float(np.linalg.norm(client.getConstraintState(seal)[:3]))
+        state["at_limit"] = state["at_limit"] + 1 if force >= 0.98 * suction.force_limit else 0
+        if state["at_limit"] >= suction.break_steps:
+            client.removeConstraint(seal)
+            state["sealed"] = False
+
+    trial.on_step = watch_seal
+    trial.lift()
+    trial.settle(config.hold_steps)
+    trial.on_step = None
+    if not state["sealed"]:
         trial.settle(config.settle_steps)
-        result = trial.held_result(set())
-        return trial.finish("slipped", rise=result.rise,
+        rise = trial.world.object_heights() - trial.heights_before
+        grasped = trial.object_bodies[body]
+        grasped_rise = float(rise[[o.id for o in world.objects].index(grasped)])
+        return trial.finish("slipped", "lift", rise=grasped_rise, grasped_object=grasped, dropped=True,
                             detail=f"seal broke: the load reached the {suction.force_limit:.1f} N vacuum limit")
-    return trial.held_result({body})
+    return trial.held_result({body}, body)
 
 
 def execute_three_finger(world: World, T_world_grasp: npt.ArrayLike, width: float, seed: int = 0,
                          config: ExecuteConfig | None = None, friction_scale: float = 1.0,
-                         record: bool = False) -> GraspOutcome:
-    """One floating three-finger trial (see the module docstring); ``seed`` is unused."""
-    del seed
+                         record: bool = False, mode: str = "floating") -> GraspOutcome:
+    """One three-finger trial, floating or on the arm (see the module docstring); ``seed`` seeds the IK restarts."""
     config = config or ExecuteConfig()
     T_world_grasp = np.asarray(T_world_grasp, dtype=np.float64)
-    trial, T_pregrasp, T_lift, T_grasp_hand = _prepare(world, "three_finger", T_world_grasp, width, config,
-                                                       friction_scale, record)
+    trial = _prepare(world, "three_finger", T_world_grasp, width, config, mode, friction_scale, record, seed)
     hand = trial.hand
-    assert isinstance(hand, ThreeFingerHand)
-    if not all(within_reach(world.scene.T_world_robot, T @ T_grasp_hand) for T in (T_pregrasp, T_world_grasp, T_lift)):
-        return trial.finish("unreachable", detail="outside the Panda's reach from T_world_robot")
-    hand.teleport(T_pregrasp @ T_grasp_hand)
+    assert isinstance(hand, (ThreeFingerHand, MountedTool))
+    T_lift = make_transform(t=[0.0, 0.0, config.lift_height]) @ T_world_grasp
+    why = trial.plan(T_world_grasp, T_lift)
+    if why:
+        return trial.finish("unreachable", "plan", detail=why)
+    trial.place()
     hand.set_open()
-    trial.recorder.capture(0, force=True)
+    trial.capture(force=True)
     world.client.performCollisionDetection()
-    if trial.touching():
-        return trial.finish("collision", detail=f"at the pregrasp, touching bodies {sorted(trial.touching())}")
-    touching = trial.move(T_pregrasp @ T_grasp_hand, T_world_grasp @ T_grasp_hand, config.approach_steps, True)
+    touching = trial.robot_contacts()
     if touching:
-        return trial.finish("collision", detail=f"during the approach, touching bodies {sorted(touching)}")
+        return trial.collided(touching, "pregrasp")
+    touching = trial.approach()
+    if touching:
+        return trial.collided(touching, "approach")
     trial.settle(config.settle_steps)
     hand.close()
     trial.settle(2 * config.close_steps)
-    gripped = {b for b in trial.object_bodies if hand.fingers_touching(b) >= 2}
-    if not gripped:
-        return trial.finish("empty", detail="fewer than two fingers on any object")
-    trial.move(T_world_grasp @ T_grasp_hand, T_lift @ T_grasp_hand, config.lift_steps, False)
+    gripped = {b: hand.fingers_touching(b) for b in trial.object_bodies}
+    best = max(gripped, key=lambda b: (gripped[b], -b), default=None)
+    if best is None or gripped[best] < 2:
+        return trial.finish("empty", "close", detail="fewer than two fingers on any object")
+    trial.lift()
     trial.settle(config.hold_steps)
     held = {b for b in trial.object_bodies if hand.fingers_touching(b) >= 1}
-    return trial.held_result(held)
+    return trial.held_result(held, best)
 
 
 def execute_candidate(world: World, kind: str, T_world_grasp: npt.ArrayLike, width: float, mode: str = "floating",
@@ -341,25 +435,26 @@ def execute_candidate(world: World, kind: str, T_world_grasp: npt.ArrayLike, wid
         kind: ``two_finger`` (the Panda hand, ``sim.execute.execute_grasp``), ``suction`` or ``three_finger``.
         T_world_grasp: (4, 4) grasp pose (FORMATS.md frame of the kind).
         width: grasp width, m (two fingers: the opening; three fingers: the contact circle's diameter).
-        mode: "arm" or "floating" (suction and three fingers: floating only).
-        seed: the trial's seed.
+        mode: "arm" or "floating".
+        seed: the trial's seed (IK restarts).
         config: the protocol.
         friction_scale: multiplies the objects' and fingers' friction.
         record: attach a SimTrace.
 
     Raises:
-        ValueError: an unknown kind, or arm mode for suction / three fingers.
+        ValueError: an unknown kind or mode.
     """
     if kind == "two_finger":
         return execute_grasp(world, T_world_grasp, width, mode=mode, seed=seed, config=config,
                              friction_scale=friction_scale, record=record)
     if kind not in KINDS:
         raise ValueError(f"kind: expected one of {KINDS}, got {kind!r}")
-    if mode != "floating":
-        raise ValueError(f"mode: {kind} grasps run floating only (arm mode is not built yet), got {mode!r}")
+    if mode not in ("arm", "floating"):
+        raise ValueError(f"mode: expected 'arm' or 'floating', got {mode!r}")
     if kind == "suction":
-        return execute_suction(world, T_world_grasp, seed, config, friction_scale=friction_scale, record=record)
-    return execute_three_finger(world, T_world_grasp, width, seed, config, friction_scale, record)
+        return execute_suction(world, T_world_grasp, seed, config, friction_scale=friction_scale, record=record,
+                               mode=mode)
+    return execute_three_finger(world, T_world_grasp, width, seed, config, friction_scale, record, mode=mode)
 
 
 def simulate_candidate(scene, kind: str, T_world_grasp: npt.ArrayLike, width: float, mode: str = "floating",

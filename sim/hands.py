@@ -1,14 +1,23 @@
-"""The project's suction cup and three-finger hand in pybullet, floating on a fixed constraint.
+"""The project's suction cup and three-finger hand in pybullet: floating, or on the Panda arm.
 
-Both URDFs live in ``sim/assets`` (made by the project, primitives only). Like the
-floating Panda hand (``sim.robot.FloatingHand``), each body is held and moved by a
-fixed constraint to the world with a bounded force. Their frames: the flange face at
-the origin, +z the approach; ``T_HAND_GRASP`` places the grasp frame (FORMATS.md: the
-cup's contact point, or the centre of the three contacts).
+Both URDFs live in ``sim/assets`` (made by the project, primitives only). Floating, like
+the floating Panda hand (``sim.robot.FloatingHand``), each body is held and moved by a
+fixed constraint to the world with a bounded force. On the arm (``MountedTool``), the
+tool replaces the Panda hand: ``mounted_urdf_path`` cuts ``panda.urdf`` at the flange
+(``panda_link8``) and fixes the tool's root link there with the Panda hand's own mount
+(``panda_hand_joint``: -45 deg about z), so the tool's frame takes the place of the
+``panda_hand`` frame. Their frames: the flange face at the origin, +z the approach;
+``T_hand_grasp`` places the grasp frame (FORMATS.md: the cup's contact point, or the
+centre of the three contacts).
 """
 
 from __future__ import annotations
 
+import functools
+import hashlib
+import os
+import tempfile
+import xml.etree.ElementTree as ET
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -16,7 +25,8 @@ import numpy as np
 import numpy.typing as npt
 
 from core.transforms import make_transform
-from sim.robot import pose_to_pybullet, pybullet_to_pose
+from sim.bullet import pybullet_data_path
+from sim.robot import PANDA_URDF, PandaArm, RobotConfig, pose_to_pybullet, pybullet_to_pose
 
 if TYPE_CHECKING:
     from pybullet_utils.bullet_client import BulletClient
@@ -27,6 +37,13 @@ THREE_FINGER_URDF = ASSETS / "three_finger_hand.urdf"
 # Trace references (SimTrace.robot_urdf) of the two hands: a path inside the grasplab package.
 SUCTION_ROBOT_URDF = "grasplab:sim/assets/suction_cup.urdf"
 THREE_FINGER_ROBOT_URDF = "grasplab:sim/assets/three_finger_hand.urdf"
+# ... and of the two mounted on the Panda arm (a URDF written by ``mounted_urdf_path``).
+ARM_SUCTION_ROBOT_URDF = "grasplab:arm/suction_cup"
+ARM_THREE_FINGER_ROBOT_URDF = "grasplab:arm/three_finger_hand"
+TOOL_URDFS = {"suction": SUCTION_URDF, "three_finger": THREE_FINGER_URDF}
+TOOL_ROOTS = {"suction": "cup", "three_finger": "palm"}  # each URDF's root link
+MOUNT_LINK = "panda_link8"  # the Panda's flange
+MOUNT_RPY = "0 0 -0.785398163397"  # panda.urdf's panda_hand_joint
 
 CUP_TCP = 0.085  # m, flange face to the cup lip (suction_cup.urdf)
 THREE_FINGER_TCP = 0.095  # m, flange face to the contacts' centre (three_finger_hand.urdf)
@@ -41,95 +58,79 @@ PARK_POSITION = (0.0, 0.0, -50.0)  # m, far below the world
 def resolve_robot_urdf(reference: str) -> Path:
     """The file of a ``grasplab:`` robot reference (ValueError for anything else)."""
     mapping = {SUCTION_ROBOT_URDF: SUCTION_URDF, THREE_FINGER_ROBOT_URDF: THREE_FINGER_URDF}
+    mounted = {ARM_SUCTION_ROBOT_URDF: "suction", ARM_THREE_FINGER_ROBOT_URDF: "three_finger"}
+    if reference in mounted:
+        return mounted_urdf_path(mounted[reference])
     if reference not in mapping:
-        raise ValueError(f"robot_urdf {reference!r}: expected one of {sorted(mapping)}")
+        raise ValueError(f"robot_urdf {reference!r}: expected one of {sorted(mapping | mounted)}")
     return mapping[reference]
 
 
-class _FloatingBody:
-    """A URDF body held by a fixed constraint whose target is the flange pose."""
-
-    mode = "floating"
-    T_hand_grasp: npt.NDArray[np.float64]
-
-    def __init__(self, client: BulletClient, urdf: Path, max_force: float) -> None:
-        self.client = client
-        self.max_force = max_force
-        self.body = client.loadURDF(str(urdf), list(PARK_POSITION), [0, 0, 0, 1], useFixedBase=False)
-        com_position, com_quat = client.getDynamicsInfo(self.body, -1)[3:5]
-        self._T_link_com = pybullet_to_pose(com_position, com_quat)
-        self.constraint = client.createConstraint(
-            self.body, -1, -1, -1, client.JOINT_FIXED, [0.0, 0.0, 0.0],
-            (-self._T_link_com[:3, :3].T @ self._T_link_com[:3, 3]).tolist(), list(PARK_POSITION),
-            childFrameOrientation=[0.0, 0.0, 0.0, 1.0],
-            parentFrameOrientation=pose_to_pybullet(np.linalg.inv(self._T_link_com))[1],
-        )
-        for link in (-1, *range(client.getNumJoints(self.body))):
-            client.changeDynamics(self.body, link, activationState=client.ACTIVATION_STATE_DISABLE_SLEEPING)
-
-    @property
-    def T_grasp_hand(self) -> npt.NDArray[np.float64]:
-        return np.linalg.inv(self.T_hand_grasp)
-
-    def T_world_hand(self) -> npt.NDArray[np.float64]:
-        """(4, 4) current flange pose."""
-        position, quat = self.client.getBasePositionAndOrientation(self.body)
-        return pybullet_to_pose(position, quat) @ np.linalg.inv(self._T_link_com)
-
-    def teleport(self, T_world_hand: npt.NDArray[np.float64]) -> None:
-        """Put the flange at ``T_world_hand`` at rest and hold it there."""
-        position, quat = pose_to_pybullet(T_world_hand @ self._T_link_com)
-        self.client.resetBasePositionAndOrientation(self.body, position, quat)
-        self.client.resetBaseVelocity(self.body, [0.0, 0.0, 0.0], [0.0, 0.0, 0.0])
-        self.command_hand(T_world_hand)
-
-    def command_hand(self, T_world_hand: npt.NDArray[np.float64]) -> None:
-        """Drive the flange towards ``T_world_hand``."""
-        position, quat = pose_to_pybullet(T_world_hand)
-        self.client.changeConstraint(self.constraint, position, quat, maxForce=self.max_force)
-
-    def contacts(self) -> list[tuple]:
-        """pybullet contact points of this body with anything else."""
-        return [c for c in self.client.getContactPoints(bodyA=self.body) if c[2] != self.body]
-
-    def base_pose(self) -> npt.NDArray[np.float64]:
-        """(4, 4) the pose a replay places the URDF at: the flange."""
-        return self.T_world_hand()
-
-    def arm_joints(self) -> npt.NDArray[np.float64]:
-        """(7,) NaN: floating, no arm."""
-        return np.full(7, np.nan)
+@functools.cache
+def mounted_urdf_path(tool: str) -> Path:
+    """A URDF of the Panda arm with the project's ``tool`` ("suction" or "three_finger") in
+    place of the Panda hand: ``panda.urdf``'s links up to the flange (absolute mesh paths into
+    ``pybullet_data``), the tool's links and joints, and a fixed ``tool_mount`` joint from the
+    flange to the tool's root. Written once per process into the temp folder (content hash
+    in the name), like ``sim.robot.hand_urdf_path``.
+    """
+    if tool not in TOOL_URDFS:
+        raise ValueError(f"tool: expected one of {sorted(TOOL_URDFS)}, got {tool!r}")
+    data = Path(pybullet_data_path())
+    root = ET.parse(data / PANDA_URDF).getroot()
+    arm_links = {f"panda_link{i}" for i in range(9)}
+    for element in list(root):
+        if element.tag == "link" and element.get("name") not in arm_links:
+            root.remove(element)
+        elif element.tag == "joint":
+            child = element.find("child")
+            if child is None or child.get("link") not in arm_links:
+                root.remove(element)
+    for mesh in root.iter("mesh"):
+        relative = mesh.get("filename", "").removeprefix("package://")
+        mesh.set("filename", str((data / "franka_panda" / relative).resolve()))
+    names = {element.get("name") for element in root if element.tag == "material"}
+    for element in ET.parse(TOOL_URDFS[tool]).getroot():
+        if element.tag != "material" or element.get("name") not in names:
+            root.append(element)
+    mount = ET.SubElement(root, "joint", name="tool_mount", type="fixed")
+    ET.SubElement(mount, "parent", link=MOUNT_LINK)
+    ET.SubElement(mount, "child", link=TOOL_ROOTS[tool])
+    ET.SubElement(mount, "origin", rpy=MOUNT_RPY, xyz="0 0 0")
+    root.set("name", f"panda_arm_{TOOL_ROOTS[tool]}")
+    text = ET.tostring(root, encoding="unicode")
+    digest = hashlib.sha256(text.encode()).hexdigest()[:12]
+    path = Path(tempfile.gettempdir()) / f"grasplab_panda_{tool}_{digest}.urdf"
+    if not path.is_file():
+        partial = path.with_suffix(f".{os.getpid()}.tmp")
+        partial.write_text(text)
+        os.replace(partial, path)
+    return path
 
 
-class SuctionCup(_FloatingBody):
-    """The project's suction cup (``sim/assets/suction_cup.urdf``), floating."""
-
-    T_hand_grasp = make_transform(t=[0.0, 0.0, CUP_TCP])
-    robot_urdf = SUCTION_ROBOT_URDF
-
-    def __init__(self, client: BulletClient, max_force: float = 300.0) -> None:
-        super().__init__(client, SUCTION_URDF, max_force)
-
-    def finger_positions(self) -> npt.NDArray[np.float64]:
-        """(2,) zeros: the cup has no fingers (the trace keeps its shape)."""
-        return np.zeros(2)
+def replay_configuration(mode: str, arm_joints: npt.NDArray[np.float64], fingers: npt.NDArray[np.float64],
+                         n_actuated: int) -> npt.NDArray[np.float64]:
+    """The actuated joint values of one trace frame of a project hand, in URDF order: the 7 arm
+    joints on the arm, then the three-finger hand's (proximal, distal) pair on each finger
+    (the cup has no joint)."""
+    arm = np.asarray(arm_joints, dtype=np.float64) if mode == "arm" else np.zeros(0)
+    return np.concatenate([arm, np.tile(np.asarray(fingers, dtype=np.float64), 3)])[:n_actuated]
 
 
-class ThreeFingerHand(_FloatingBody):
-    """The project's underactuated three-finger hand (``sim/assets/three_finger_hand.urdf``), floating.
+class _Fingers:
+    """The three-finger hand's underactuated fingers, on whichever body carries them.
 
     Each finger's proximal joint closes with a bounded torque; its distal joint closes
     with a weaker one, so a finger blocked at its proximal link keeps curling its
     distal link around the object (the underactuated behaviour, without a tendon).
     """
 
-    T_hand_grasp = make_transform(t=[0.0, 0.0, THREE_FINGER_TCP])
-    robot_urdf = THREE_FINGER_ROBOT_URDF
+    client: BulletClient
+    body: int
 
-    def __init__(self, client: BulletClient, max_force: float = 300.0) -> None:
-        super().__init__(client, THREE_FINGER_URDF, max_force)
-        n = client.getNumJoints(self.body)
-        names = {client.getJointInfo(self.body, j)[1].decode(): j for j in range(n)}
+    def _init_fingers(self) -> None:
+        client = self.client
+        names = {client.getJointInfo(self.body, j)[1].decode(): j for j in range(client.getNumJoints(self.body))}
         self.proximal = tuple(names[f"finger{i}_proximal_joint"] for i in range(3))
         self.distal = tuple(names[f"finger{i}_distal_joint"] for i in range(3))
         self.finger_links = self.proximal + self.distal  # a joint's child link has the joint's index
@@ -176,3 +177,158 @@ class ThreeFingerHand(_FloatingBody):
             elif link in self.distal:
                 touching.add(self.distal.index(link))
         return len(touching)
+
+
+class _FloatingBody:
+    """A URDF body held by a fixed constraint whose target is the flange pose."""
+
+    mode = "floating"
+    T_hand_grasp: npt.NDArray[np.float64]
+    tool_link = -1  # the link that carries the cup or the palm
+    finger_links: tuple[int, ...] = ()
+
+    def __init__(self, client: BulletClient, urdf: Path, max_force: float) -> None:
+        self.client = client
+        self.max_force = max_force
+        self.body = client.loadURDF(str(urdf), list(PARK_POSITION), [0, 0, 0, 1], useFixedBase=False)
+        com_position, com_quat = client.getDynamicsInfo(self.body, -1)[3:5]
+        self._T_link_com = pybullet_to_pose(com_position, com_quat)
+        self.constraint = client.createConstraint(
+            self.body, -1, -1, -1, client.JOINT_FIXED, [0.0, 0.0, 0.0],
+            (-self._T_link_com[:3, :3].T @ self._T_link_com[:3, 3]).tolist(), list(PARK_POSITION),
+            childFrameOrientation=[0.0, 0.0, 0.0, 1.0],
+            parentFrameOrientation=pose_to_pybullet(np.linalg.inv(self._T_link_com))[1],
+        )
+        for link in (-1, *range(client.getNumJoints(self.body))):
+            client.changeDynamics(self.body, link, activationState=client.ACTIVATION_STATE_DISABLE_SLEEPING)
+
+    @property
+    def T_grasp_hand(self) -> npt.NDArray[np.float64]:
+        return np.linalg.inv(self.T_hand_grasp)
+
+    def T_world_hand(self) -> npt.NDArray[np.float64]:
+        """(4, 4) current flange pose."""
+        position, quat = self.client.getBasePositionAndOrientation(self.body)
+        return pybullet_to_pose(position, quat) @ np.linalg.inv(self._T_link_com)
+
+    def T_world_tcp(self) -> npt.NDArray[np.float64]:
+        """(4, 4) current grasp-frame pose."""
+        return self.T_world_hand() @ self.T_hand_grasp
+
+    def T_tool_com(self) -> npt.NDArray[np.float64]:
+        """(4, 4) the tool link's centre-of-mass frame in the flange frame (a constraint's frame)."""
+        return self._T_link_com
+
+    def teleport(self, T_world_hand: npt.NDArray[np.float64]) -> None:
+        """Put the flange at ``T_world_hand`` at rest and hold it there."""
+        position, quat = pose_to_pybullet(T_world_hand @ self._T_link_com)
+        self.client.resetBasePositionAndOrientation(self.body, position, quat)
+        self.client.resetBaseVelocity(self.body, [0.0, 0.0, 0.0], [0.0, 0.0, 0.0])
+        self.command_hand(T_world_hand)
+
+    def command_hand(self, T_world_hand: npt.NDArray[np.float64]) -> None:
+        """Drive the flange towards ``T_world_hand``."""
+        position, quat = pose_to_pybullet(T_world_hand)
+        self.client.changeConstraint(self.constraint, position, quat, maxForce=self.max_force)
+
+    def robot_links(self) -> tuple[int, ...]:
+        """Links whose contacts count as the hand touching something: all of them."""
+        return (-1, *range(self.client.getNumJoints(self.body)))
+
+    def base_pose(self) -> npt.NDArray[np.float64]:
+        """(4, 4) the pose a replay places the URDF at: the flange."""
+        return self.T_world_hand()
+
+    def arm_joints(self) -> npt.NDArray[np.float64]:
+        """(7,) NaN: floating, no arm."""
+        return np.full(7, np.nan)
+
+
+class SuctionCup(_FloatingBody):
+    """The project's suction cup (``sim/assets/suction_cup.urdf``), floating."""
+
+    T_hand_grasp = make_transform(t=[0.0, 0.0, CUP_TCP])
+    robot_urdf = SUCTION_ROBOT_URDF
+    kind = "suction"
+
+    def __init__(self, client: BulletClient, max_force: float = 300.0) -> None:
+        super().__init__(client, SUCTION_URDF, max_force)
+
+    def finger_positions(self) -> npt.NDArray[np.float64]:
+        """(2,) zeros: the cup has no fingers (the trace keeps its shape)."""
+        return np.zeros(2)
+
+
+class ThreeFingerHand(_Fingers, _FloatingBody):
+    """The project's underactuated three-finger hand (``sim/assets/three_finger_hand.urdf``), floating."""
+
+    T_hand_grasp = make_transform(t=[0.0, 0.0, THREE_FINGER_TCP])
+    robot_urdf = THREE_FINGER_ROBOT_URDF
+    kind = "three_finger"
+
+    def __init__(self, client: BulletClient, max_force: float = 300.0) -> None:
+        super().__init__(client, THREE_FINGER_URDF, max_force)
+        self._init_fingers()
+
+
+class MountedTool(_Fingers, PandaArm):
+    """The Panda arm carrying the project's suction cup or three-finger hand (``mounted_urdf_path``).
+
+    It is a ``PandaArm`` (fixed at ``T_world_robot``, joint position control, the same IK
+    and parking) whose ``hand_link`` is the tool's root link: IK puts the tool's flange
+    frame where the Panda hand's would go. The three-finger hand's fingers close as on the
+    floating hand; the cup has no joints.
+    """
+
+    def __init__(self, client: BulletClient, config: RobotConfig, T_world_robot: npt.NDArray[np.float64],
+                 tool: str) -> None:
+        # PandaArm.__init__ loads panda.urdf with its hand; this loads the arm with the tool
+        self.client, self.config, self.kind = client, config, tool
+        self.T_world_robot = np.asarray(T_world_robot, dtype=np.float64)
+        self.T_hand_grasp = make_transform(t=[0.0, 0.0, CUP_TCP if tool == "suction" else THREE_FINGER_TCP])
+        self.robot_urdf = ARM_SUCTION_ROBOT_URDF if tool == "suction" else ARM_THREE_FINGER_ROBOT_URDF
+        position, quat = pose_to_pybullet(self.T_world_robot)
+        self.body = client.loadURDF(str(mounted_urdf_path(tool)), position, quat, useFixedBase=True,
+                                    flags=client.URDF_USE_SELF_COLLISION_EXCLUDE_PARENT)
+        n = client.getNumJoints(self.body)
+        links = {client.getJointInfo(self.body, j)[12].decode(): j for j in range(n)}
+        self.hand_link = self.tool_link = links[TOOL_ROOTS[tool]]
+        self.finger_joints = ()
+        if tool == "three_finger":
+            self._init_fingers()
+        else:
+            self.finger_links = ()
+        com_position, com_quat = client.getDynamicsInfo(self.body, -1)[3:5]
+        self._T_link_com = pybullet_to_pose(com_position, com_quat)
+        tool_com = client.getDynamicsInfo(self.body, self.tool_link)[3:5]  # in the tool link's frame
+        self._T_tool_com = pybullet_to_pose(*tool_com)
+        for link in (-1, *range(n)):
+            client.changeDynamics(self.body, link, activationState=client.ACTIVATION_STATE_DISABLE_SLEEPING)
+        joints = {client.getJointInfo(self.body, j)[1].decode(): j for j in range(n)}
+        self.arm_joint_ids = [joints[f"panda_joint{i}"] for i in range(1, 8)]
+        infos = [client.getJointInfo(self.body, j) for j in self.arm_joint_ids]
+        self.lower = np.array([info[8] for info in infos])
+        self.upper = np.array([info[9] for info in infos])
+        self.movable = [j for j in range(n) if client.getJointInfo(self.body, j)[2] != client.JOINT_FIXED]
+        self.park()
+
+    @property
+    def T_grasp_hand(self) -> npt.NDArray[np.float64]:
+        return np.linalg.inv(self.T_hand_grasp)
+
+    def T_world_tcp(self) -> npt.NDArray[np.float64]:
+        """(4, 4) current grasp-frame pose."""
+        return self.T_world_hand() @ self.T_hand_grasp
+
+    def T_tool_com(self) -> npt.NDArray[np.float64]:
+        """(4, 4) the tool link's centre-of-mass frame in the flange frame (a constraint's frame)."""
+        return self._T_tool_com
+
+    def finger_positions(self) -> npt.NDArray[np.float64]:
+        """(2,) the three-finger hand's mean (proximal, distal) angles, rad; zeros for the cup."""
+        return _Fingers.finger_positions(self) if self.kind == "three_finger" else np.zeros(2)
+
+    def set_friction(self, lateral_friction: float) -> None:
+        """Set the fingers' lateral friction coefficient."""
+        for link in self.finger_links:
+            self.client.changeDynamics(self.body, link, lateralFriction=lateral_friction)

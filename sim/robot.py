@@ -411,7 +411,11 @@ class PandaArm(_PandaBase):
         random configurations. The joint state is left as it was.
         """
         saved = self.arm_joints()
-        fingers = self.finger_positions()
+        # the movable joints past the arm (the fingers): their limits and current values
+        extra = [j for j in self.movable if j not in self.arm_joint_ids]
+        extra_info = [self.client.getJointInfo(self.body, j) for j in extra]
+        extra_lower, extra_upper = [info[8] for info in extra_info], [info[9] for info in extra_info]
+        fingers = [self.client.getJointState(self.body, j)[0] for j in extra]
         position, quat = pose_to_pybullet(T_world_hand)
         starts = [np.asarray(q_start, dtype=np.float64)]
         if rng is not None:
@@ -422,16 +426,17 @@ class PandaArm(_PandaBase):
                 q = start
                 for _ in range(self.config.ik_refinements):
                     self._reset_arm(q)
-                    # Null-space IK wants limits for every movable joint (arm + 2 fingers).
+                    # Null-space IK wants limits for every movable joint (arm + the fingers).
                     full = self.client.calculateInverseKinematics(
                         self.body,
                         self.hand_link,
                         position,
                         quat,
-                        lowerLimits=[*self.lower.tolist(), 0.0, 0.0],
-                        upperLimits=[*self.upper.tolist(), FINGER_TRAVEL, FINGER_TRAVEL],
-                        jointRanges=[*(self.upper - self.lower).tolist(), FINGER_TRAVEL, FINGER_TRAVEL],
-                        restPoses=[*start.tolist(), *fingers.tolist()],
+                        lowerLimits=[*self.lower.tolist(), *extra_lower],
+                        upperLimits=[*self.upper.tolist(), *extra_upper],
+                        jointRanges=[*(self.upper - self.lower).tolist(),
+                                     *(hi - lo for lo, hi in zip(extra_lower, extra_upper))],
+                        restPoses=[*start.tolist(), *fingers],
                         maxNumIterations=self.config.ik_iterations,
                         residualThreshold=IK_RESIDUAL,
                     )
@@ -444,7 +449,7 @@ class PandaArm(_PandaBase):
                     break
         finally:
             self._reset_arm(saved)
-            for j, value in zip(self.finger_joints, fingers):
+            for j, value in zip(extra, fingers):
                 self.client.resetJointState(self.body, j, float(value), 0.0)
         return solution
 

@@ -174,6 +174,7 @@ def eval_(
     ranker: str = "heuristic",
     mode: Literal["arm", "floating"] = "arm",
     planner: str = "edge_pairs",
+    hand: Literal["two_finger", "three_finger"] | None = None,
     objects: int = 5,
     pose_noise: str | None = None,
     adjust: Literal["none", "local", "global"] = "none",
@@ -198,7 +199,8 @@ def eval_(
         seed: base seed; the same seed gives the same numbers on any backend.
         ranker: heuristic, random, default (the shipped model) or a model JSON path.
         mode: arm or floating.
-        planner: the planner, by registry name (suction, three-finger and GPA planners: --mode floating).
+        planner: the planner, by registry name (each grasp runs on its kind's hand, in either mode).
+        hand: run every grasp on this hand instead of its kind's (e.g. --planner cnn --hand three_finger).
         objects: objects per packed or pile round (VGN: 5; single rounds have one).
         pose_noise: execution noise M,DEG, RMS metres and degrees on each executed grasp pose, seeded per attempt (0.003,3 = 3 mm, 3 deg).
         adjust: adjust each executed grasp first (seed 004): local (the pose and two 45° turns) or global (a grid).
@@ -221,7 +223,7 @@ def eval_(
             raise GraspLabError(f"eval: --pose-noise: {exc}") from None
     try:
         config = EvalConfig(
-            kind=kind, rounds=rounds, seed=seed, ranker=ranker, mode=mode, planner=planner,
+            kind=kind, rounds=rounds, seed=seed, ranker=ranker, mode=mode, planner=planner, hand=hand,
             objects_per_round=objects, pose_noise=noise, adjust=adjust, adjust_view=adjust_view, workers=workers, max_attempts=max_attempts,
             gallery_limit=gallery_limit, ray_address=ray,
         )

@@ -76,8 +76,10 @@ def test_the_cup_runs_in_sim_from_the_browser_services(services) -> None:
                                 "suction")
     assert outcome.trace is not None and outcome.trace.robot_urdf == SUCTION_ROBOT_URDF
     assert outcome.reason in ("success", "empty", "slipped", "collision", "wrong_object"), outcome.reason
-    with pytest.raises(ValueError, match="floating only"):
-        services.simulate("packed_001", grasps.T_world_grasp[best], 0.02, "arm", "suction")
+    from sim.hands import ARM_SUCTION_ROBOT_URDF
+
+    on_arm = services.simulate("packed_001", grasps.T_world_grasp[best], 0.02, "arm", "suction")
+    assert on_arm.mode == "arm" and on_arm.trace is not None and on_arm.trace.robot_urdf == ARM_SUCTION_ROBOT_URDF
 
 
 def test_the_planner_panel_plans_gpa_and_shows_the_picking_order(tmp_path) -> None:

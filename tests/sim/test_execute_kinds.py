@@ -2,14 +2,43 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
+from core.scene import SceneObject
+from core.transforms import make_transform
 from sim.bullet import connect_direct
 from sim.execute_kinds import SuctionSimConfig, execute_candidate, execute_suction
-from sim.hands import SUCTION_ROBOT_URDF, SUCTION_URDF, THREE_FINGER_URDF, resolve_robot_urdf
+from sim.hands import (
+    ARM_SUCTION_ROBOT_URDF,
+    ARM_THREE_FINGER_ROBOT_URDF,
+    SUCTION_ROBOT_URDF,
+    SUCTION_URDF,
+    THREE_FINGER_ROBOT_URDF,
+    THREE_FINGER_URDF,
+    mounted_urdf_path,
+    replay_configuration,
+    resolve_robot_urdf,
+)
+from sim.world import build_world
 from tests.sim.conftest import BOX, TOP_DOWN, top_down_grasp
+from tests.utils import box_scene
+
+
+@pytest.fixture(scope="module")
+def ball_world():
+    """pybullet_data's sphere_small (radius 30 mm at scale 1) alone on the table."""
+    scene = dataclasses.replace(box_scene(), objects=(
+        SceneObject(id=1, urdf="pybullet_data:sphere_small.urdf", scale=1.0, T_world_obj=make_transform(t=[0, 0, 0.03])),
+    ))
+    world = build_world(scene, source="objects")
+    try:
+        yield world
+    finally:
+        world.close()
 
 
 def test_the_project_urdfs_load_in_pybullet() -> None:
@@ -71,13 +100,81 @@ def test_three_fingers_hold_the_cube_and_close_on_nothing_beside_it(box_world) -
     assert beside.reason == "empty"
 
 
-def test_two_fingers_go_to_the_panda_and_arm_mode_is_refused_for_the_new_hands(box_world) -> None:
+def test_two_fingers_go_to_the_panda_and_an_unknown_kind_is_refused(box_world) -> None:
     outcome = execute_candidate(box_world, "two_finger", top_down_grasp(0.0, 0.0, 0.03), 0.05)
     assert outcome.reason in ("success", "collision", "slipped", "empty")
-    with pytest.raises(ValueError, match="floating only"):
-        execute_candidate(box_world, "suction", top_down_grasp(0.0, 0.0, BOX), 0.02, mode="arm")
     with pytest.raises(ValueError, match="kind"):
         execute_candidate(box_world, "four_finger", top_down_grasp(0.0, 0.0, BOX), 0.02)
+    with pytest.raises(ValueError, match="mode"):
+        execute_candidate(box_world, "suction", top_down_grasp(0.0, 0.0, BOX), 0.02, mode="flying")
+
+
+def test_the_mounted_urdfs_put_each_tool_on_the_panda_flange() -> None:
+    client = connect_direct()
+    try:
+        for tool, root, joints in (("suction", "cup", 7), ("three_finger", "palm", 13)):
+            body = client.loadURDF(str(mounted_urdf_path(tool)), useFixedBase=True)
+            n = client.getNumJoints(body)
+            links = {client.getJointInfo(body, j)[12].decode(): j for j in range(n)}
+            movable = [j for j in range(n) if client.getJointInfo(body, j)[2] != client.JOINT_FIXED]
+            assert len(movable) == joints and "panda_hand" not in links and "panda_leftfinger" not in links
+            flange = client.getLinkState(body, links["panda_link8"], computeForwardKinematics=True)
+            tool_link = client.getLinkState(body, links[root], computeForwardKinematics=True)
+            np.testing.assert_allclose(tool_link[4], flange[4], atol=1e-9)  # the tool's face on the flange
+            turn = Rotation.from_quat(flange[5]).inv() * Rotation.from_quat(tool_link[5])
+            np.testing.assert_allclose(turn.as_rotvec(), [0.0, 0.0, -np.pi / 4], atol=1e-6)  # the hand's mount
+    finally:
+        client.disconnect()
+    assert resolve_robot_urdf(ARM_SUCTION_ROBOT_URDF) == mounted_urdf_path("suction")
+
+
+def test_suction_on_the_arm_holds_the_cube_and_records_the_arm(box_world) -> None:
+    outcome = execute_candidate(box_world, "suction", top_down_grasp(0.0, 0.0, BOX), 0.02, mode="arm", record=True)
+    assert outcome.success and outcome.mode == "arm" and outcome.phase == "lift", outcome.detail
+    assert outcome.lifted_object == 1 and outcome.grasped_object == 1 and outcome.rise >= 0.10
+    trace = outcome.trace
+    assert trace.mode == "arm" and trace.robot_urdf == ARM_SUCTION_ROBOT_URDF
+    assert np.all(np.isfinite(trace.arm_joints)) and np.ptp(trace.arm_joints, axis=0).max() > 0.1  # the arm moved
+    np.testing.assert_allclose(trace.T_world_base[0], box_world.scene.T_world_robot)
+    # the replay's joint values: the 7 arm joints (the cup has none)
+    np.testing.assert_array_equal(replay_configuration("arm", trace.arm_joints[-1], trace.fingers[-1], 7),
+                                  trace.arm_joints[-1])
+
+
+def test_the_seal_breaks_on_the_arm_as_floating(box_world) -> None:
+    overhang = execute_candidate(box_world, "suction", top_down_grasp(0.02, 0.0, BOX), 0.02, mode="arm")
+    assert overhang.reason == "empty" and overhang.mode == "arm" and "no seal" in overhang.detail
+    assert overhang.phase == "close" and "disc" in overhang.detail
+    weak = SuctionSimConfig(vacuum_pressure=2000.0)  # 0.63 N: less than the cube's weight
+    broken = execute_suction(box_world, top_down_grasp(0.0, 0.0, BOX), suction=weak, mode="arm")
+    assert broken.reason == "slipped" and broken.dropped and "seal broke" in broken.detail
+    assert broken.grasped_object == 1 and broken.rise < 0.10
+
+
+def test_three_fingers_on_the_arm_grasp_a_ball_below_its_equator(ball_world) -> None:
+    # the 60 mm ball (centre 30 mm up); contacts 5 mm below the equator on a 55 mm circle
+    for mode in ("arm", "floating"):
+        outcome = execute_candidate(ball_world, "three_finger", top_down_grasp(0.0, 0.0, 0.025), 0.055, mode=mode,
+                                    record=True)
+        assert outcome.success and outcome.mode == mode, outcome.detail
+        assert outcome.lifted_object == 1 and outcome.rise >= 0.10
+        trace = outcome.trace
+        assert trace.robot_urdf == (ARM_THREE_FINGER_ROBOT_URDF if mode == "arm" else THREE_FINGER_ROBOT_URDF)
+        assert trace.fingers[-1, 0] > trace.fingers[0, 0] + 0.1  # the fingers closed
+    arm = execute_candidate(ball_world, "three_finger", top_down_grasp(0.0, 0.0, 0.025), 0.055,
+                                           mode="arm", record=True).trace
+    trace_joints = replay_configuration("arm", arm.arm_joints[-1], arm.fingers[-1], 13)
+    np.testing.assert_array_equal(trace_joints[:7], arm.arm_joints[-1])
+    np.testing.assert_array_equal(trace_joints[7:], np.tile(arm.fingers[-1], 3))
+
+
+def test_a_hand_that_hits_the_object_on_the_way_down_reports_the_collision_like_the_panda(box_world) -> None:
+    # the cup aimed 25 mm inside the cube: it meets the top face 25 mm early (the window is 12 mm)
+    outcome = execute_candidate(box_world, "suction", top_down_grasp(0.0, 0.0, BOX - 0.025), 0.02, mode="arm")
+    assert outcome.reason == "collision" and outcome.phase == "approach", outcome.detail
+    assert outcome.touched == ("obj_1",) and 0.020 <= outcome.height <= 0.026
+    assert outcome.sentence() == "Collided with obj_1 at 2 cm above the grasp during the approach"
+    assert "cup touched obj_1" in outcome.detail
 
 
 def test_trials_are_deterministic(box_world) -> None:
@@ -89,9 +186,9 @@ def test_trials_are_deterministic(box_world) -> None:
 def test_eval_runs_each_gpa_grasp_on_its_own_hand() -> None:
     from sim.evaluate import EvalConfig, run_round
 
-    with pytest.raises(ValueError, match="floating only"):
-        EvalConfig(kind="single", planner="suction", mode="arm")
-    EvalConfig(kind="single", planner="bbox", mode="arm")  # two fingers run on the arm
+    with pytest.raises(ValueError, match="unknown planner"):
+        EvalConfig(kind="single", planner="four_finger", mode="arm")
+    EvalConfig(kind="single", planner="suction", mode="arm")  # every hand runs on the arm
     config = EvalConfig(kind="single", rounds=1, planner="suction", mode="floating", max_attempts=1)
     rows = run_round(config, 0).rows
     assert len(rows) == 1 and rows[0]["key"].startswith("sc:")
