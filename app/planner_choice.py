@@ -99,7 +99,11 @@ def planner_explanation(grasps: GraspSet, key: str, reports: Sequence, table_z: 
         value = float(value)
         meaning = info.meaning if info else name
         if name == "mode" and report is not None:
-            meaning = f"{report.mode or 'no grasp'}: {report.why}"
+            from core.planners.gpa import reason_of
+
+            reason = reason_of((report,), key)
+            meaning = f"{report.mode or 'no grasp'}: {report.why}" + (
+                f"; this candidate {'kept' if reason.kept else 'dropped'}: {reason.reason}" if reason else "")
         rating = info.rating(value) if info is not None and np.isfinite(value) else None
         rows.append(FeatureRow(name, info.group if info else grasps.planner, info.unit if info else "", meaning,
                                value, rating, tuple(info.green) if info else (), tuple(info.yellow) if info else ()))
@@ -128,6 +132,6 @@ def picking_order_markdown(reports: Sequence, planner: str) -> str:
         lines.append(
             f"{report.pick_rank + 1}. object {report.id}: g {report.order.g:.3f}, ρ {report.sphericity:.2f}, "
             f"φ {report.roundness:.2f}, irregularity {report.irregularity:.2f} → **{report.mode or 'no grasp'}**: "
-            f"{report.why}"
+            f"{report.why}; {report.candidates_line()}"
         )
     return "\n".join(lines)

@@ -138,6 +138,7 @@ def plan(
     captures: int = 1,
     temporal: Literal["median", "mean", "mode"] = "median",
     planner: str = "edge_pairs",
+    reasons: bool = False,
 ) -> int:
     """Plan grasps on a scene (edge pairs of seed 001 by default) and print them, best first.
 
@@ -162,6 +163,7 @@ def plan(
         temporal: how captures are fused per pixel: median, mean or mode.
         planner: a registered planner (edge_pairs, gpa, suction, three_finger, cluster, bbox, ...);
             the others print their own quality as the score and a line per object on stderr.
+        reasons: GPA planners: also print on stderr every candidate considered, kept or dropped, and why.
     """
     from dataclasses import replace
 
@@ -174,7 +176,7 @@ def plan(
         raise GraspLabError(f"--top: expected >= 0, got {top}")
     if planner != "edge_pairs":
         loaded = _with_captures(load_any(scene, scenes_dir), scene, scenes_dir, captures, temporal)
-        return _plan_registered(planner, loaded, top, format, save, seed, adjust, gripper)
+        return _plan_registered(planner, loaded, top, format, save, seed, adjust, gripper, reasons)
     model_path = resolve_model(model)
     loaded = _with_captures(load_any(scene, scenes_dir), scene, scenes_dir, captures, temporal)
     base = PlannerConfig(gripper=_gripper(gripper))
@@ -209,7 +211,7 @@ def plan(
 
 def _plan_registered(
     planner: str, loaded: Any, top: int, format: str | None, save: Path | None, seed: int,
-    adjust: str = "none", gripper: str = "panda",
+    adjust: str = "none", gripper: str = "panda", reasons: bool = False,
 ) -> int:
     """``plan --planner NAME`` for any registered planner but edge pairs (through ``get_planner``)."""
     from core.planners import get_planner
@@ -223,6 +225,10 @@ def _plan_registered(
         grasps = result.grasps
         for report in result.objects:
             print(report.summary(), file=sys.stderr)
+        if reasons:
+            from core.planners.gpa import reasons_text
+
+            print(reasons_text(result.objects), file=sys.stderr)
     else:
         grasps = chosen.plan(loaded, seed=seed, progress=_stderr_progress())
     if len(grasps) == 0:

@@ -6,6 +6,7 @@
 - ``suction`` SC (§3.3), ``three_finger`` FTF (§3.4), ``two_finger`` Cluster (§3.5) and BBox (§3.6).
 - ``collisions``: the validation after each method. ``decision``: Fig. 2.
 - ``metrics``: the named metric columns. ``planners``: the registry members.
+- ``reasons``: why each considered candidate was kept or dropped (``ObjectReport.candidates``).
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ from core.planners.gpa.planners import (
     SuctionPlanner,
     ThreeFingerPlanner,
 )
+from core.planners.gpa.reasons import CandidateReason, reason_of, reasons_text
 
 __all__ = [
     "GPA_PLANNERS",
@@ -29,6 +31,7 @@ __all__ = [
     "MODES",
     "MODE_KINDS",
     "BBoxPlanner",
+    "CandidateReason",
     "ClusterPlanner",
     "GPAConfig",
     "GPAPlanner",
@@ -40,4 +43,6 @@ __all__ = [
     "candidate_modes",
     "metric_registry",
     "plan_gpa",
+    "reason_of",
+    "reasons_text",
 ]

@@ -28,6 +28,7 @@ class Candidate:
         quality: the mode's quality in [0, 1].
         metrics: metric values by name (``metrics.METRIC_NAMES``).
         prefilter: a ``Prefilter`` code (OK, TOO_LOW or COLLIDING).
+        note: why it is marked (the collision check's count), for its ``CandidateReason``.
     """
 
     key: str
@@ -38,6 +39,7 @@ class Candidate:
     quality: float
     metrics: dict[str, float] = field(default_factory=dict)
     prefilter: int = int(Prefilter.OK)
+    note: str = ""
 
 
 def mm(values: npt.ArrayLike) -> str:

@@ -71,7 +71,10 @@ def mark_collisions(
     candidates: list[Candidate], points: npt.NDArray[np.float64], two_finger: GripperSpec, cup_radius: float,
     config: CollisionConfig,
 ) -> None:
-    """Set ``prefilter`` to COLLIDING on every candidate whose gripper meets more than ``max_points``."""
+    """Set ``prefilter`` to COLLIDING on every candidate whose gripper meets more than ``max_points``
+    (its ``note`` says how many)."""
     for c in candidates:
-        if colliding_points(c, points, two_finger, cup_radius, config) > config.max_points:
+        n = colliding_points(c, points, two_finger, cup_radius, config)
+        if n > config.max_points:
             c.prefilter = int(Prefilter.COLLIDING)
+            c.note = f"{n} scene points inside the gripper (more than {config.max_points})"

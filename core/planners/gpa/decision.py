@@ -11,7 +11,6 @@ the end. Every object gets a report: its terms, the mode chosen and why, or why 
 
 from __future__ import annotations
 
-from collections import Counter
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
@@ -24,6 +23,7 @@ from core.planners.gpa.collisions import mark_collisions
 from core.planners.gpa.config import GPAConfig
 from core.planners.gpa.metrics import MODE_KINDS, MODES
 from core.planners.gpa.order import OrderTerms, picking_order
+from core.planners.gpa.reasons import CandidateReason, DropLog
 from core.planners.gpa.segments import ObjectSegment, SceneSegments, scene_segments
 from core.planners.gpa.shape import roundness, sphericity
 from core.planners.gpa.suction import suction_candidates
@@ -51,6 +51,8 @@ class ObjectReport:
         attempts: (mode, outcome) of each mode tried, in order.
         n_candidates: candidates kept; n_colliding: of them, colliding.
         dropped: reasons of the candidates dropped while planning, with counts.
+        candidates: every candidate considered, kept or dropped, with its reason
+            (``reasons.CandidateReason``; keys as in the GraspSet).
     """
 
     id: int
@@ -67,6 +69,7 @@ class ObjectReport:
     n_candidates: int = 0
     n_colliding: int = 0
     dropped: dict[str, int] = field(default_factory=dict)
+    candidates: list[CandidateReason] = field(default_factory=list)
 
     def summary(self) -> str:
         """One line for ``grasplab plan`` and the browser: order terms, shape, mode and why, and
@@ -96,16 +99,34 @@ class GPAResult:
     objects: tuple[ObjectReport, ...]
     source: str
 
+    def reasons(self) -> tuple[CandidateReason, ...]:
+        """Every considered candidate's reason, object by object in picking order."""
+        return tuple(reason for report in self.objects for reason in report.candidates)
+
 
 @dataclass
 class _ObjectContext:
     obj: ObjectSegment
     surfaces: list[Surface]
     report: ObjectReport
+    considered: list[tuple[str, str, bool, str]] = field(default_factory=list)  # (key, mode, kept, reason)
+
+    def record_drops(self, mode: str, dropped: DropLog) -> None:
+        self.considered += [(subject, mode, False, reason) for subject, reason in dropped.entries]
+
+    def record(self, mode: str, candidates: list[Candidate], kept: bool, reason: str | None = None) -> None:
+        """Each candidate kept (reason: valid with its quality, or colliding) or dropped for ``reason``."""
+        for c in candidates:
+            if reason is not None:
+                self.considered.append((c.key, mode, kept, reason))
+            elif c.prefilter == Prefilter.OK:
+                self.considered.append((c.key, mode, kept, f"valid, quality {c.quality:.2f}"))
+            else:
+                self.considered.append((c.key, mode, kept, f"colliding: {c.note or 'marked'}"))
 
 
 def run_mode(mode: str, ctx: _ObjectContext, scene: Scene, segments: SceneSegments, config: GPAConfig,
-             dropped: Counter[str]) -> list[Candidate]:
+             dropped: DropLog) -> list[Candidate]:
     """One mode's candidates of one object, collision-marked, best first."""
     if mode == "suction":
         candidates = suction_candidates(ctx.obj, ctx.surfaces, config.suction, dropped, config.segments.voxel)
@@ -172,7 +193,7 @@ def _reason_for_first_choice(report: ObjectReport, config: GPAConfig) -> str:
     return "not round (" + ", ".join(why) + ")"
 
 
-def _outcome(candidates: list[Candidate], dropped: Counter[str], min_quality: float | None) -> str:
+def _outcome(candidates: list[Candidate], dropped: DropLog, min_quality: float | None) -> str:
     """"" when the mode's grasps are accepted, else why not."""
     if not candidates:
         top = dropped.most_common(1)
@@ -221,7 +242,9 @@ def plan_gpa(
             progress(0.1 + 0.9 * done / max(len(planned), 1), f"object {ctx.obj.id}")
         candidates = _plan_object(ctx, scene, segments, config, mode)
         if limit is not None:
+            ctx.record(ctx.report.mode, candidates[limit:], False, f"not among the object's {limit} best")
             candidates = candidates[:limit]
+        ctx.record(ctx.report.mode, candidates, True)
         ctx.report.n_candidates = len(candidates)
         ctx.report.n_colliding = sum(c.prefilter != Prefilter.OK for c in candidates)
         r = ctx.report
@@ -233,6 +256,16 @@ def plan_gpa(
         progress(1.0, "done")
     planner = "gpa" if mode is None else PLANNER_OF_MODE[mode]
     n_objects = len(planned)
+    prefix = "gpa:" if mode is None else ""
+    for ctx in contexts:
+        # one reason per key: a kept candidate's, else the first drop (a face's centroid cell can
+        # repeat a skeleton cell, two cells can round to the same millimetre)
+        first: dict[str, tuple[str, str, bool, str]] = {}
+        for entry in ctx.considered:
+            if entry[0] not in first or (entry[2] and not first[entry[0]][2]):
+                first[entry[0]] = entry
+        ctx.report.candidates = [CandidateReason(prefix + key, ctx.obj.id, m, k, why)
+                                 for key, m, k, why in first.values()]
     if mode is None:
         for c in kept:
             c.key = f"gpa:{c.key}"
@@ -252,8 +285,9 @@ def _plan_object(ctx: _ObjectContext, scene: Scene, segments: SceneSegments, con
                  mode: str | None) -> list[Candidate]:
     report = ctx.report
     if mode is not None:
-        dropped: Counter[str] = Counter()
+        dropped = DropLog()
         candidates = run_mode(mode, ctx, scene, segments, config, dropped)
+        ctx.record_drops(mode, dropped)
         outcome = _outcome(candidates, dropped, None)
         report.attempts.append((mode, outcome or "ok"))
         report.dropped = dict(dropped)
@@ -261,14 +295,17 @@ def _plan_object(ctx: _ObjectContext, scene: Scene, segments: SceneSegments, con
         report.why = outcome or f"{mode} planner"
         return candidates
     first_reason = _reason_for_first_choice(report, config)
-    all_dropped: Counter[str] = Counter()
+    all_dropped: DropLog = DropLog()
     failures: list[str] = []
     for step, attempt in enumerate(decision_chain(report, config)):
-        dropped = Counter()
+        dropped = DropLog()
         candidates = run_mode(attempt, ctx, scene, segments, config, dropped)
         all_dropped.update(dropped)
+        ctx.record_drops(attempt, dropped)
         outcome = _outcome(candidates, dropped, config.min_quality)
         report.attempts.append((attempt, outcome or "ok"))
+        if outcome:
+            ctx.record(attempt, candidates, False, f"{attempt} not taken: {outcome}")
         if not outcome:
             report.mode = attempt
             if step == 0:

@@ -11,14 +11,13 @@ d_CoG (smaller is better).
 
 from __future__ import annotations
 
-from collections import Counter
-
 import numpy as np
 import numpy.typing as npt
 
 from core.planners.gpa.candidate import Candidate, frame_from_z, mm
 from core.planners.gpa.config import SuctionConfig
 from core.planners.gpa.masks import disc, disc_coverage, grid_mask, mask_centroid, skeleton_cells
+from core.planners.gpa.reasons import DropLog
 from core.planners.gpa.segments import ObjectSegment
 from core.planners.gpa.surfaces import Surface
 
@@ -63,19 +62,19 @@ def object_radius(obj: ObjectSegment) -> float:
 
 
 def suction_candidates(
-    obj: ObjectSegment, surfaces: list[Surface], config: SuctionConfig, dropped: Counter[str],
+    obj: ObjectSegment, surfaces: list[Surface], config: SuctionConfig, dropped: DropLog,
     sample_spacing: float = 0.0,
 ) -> list[Candidate]:
-    """SC candidates on the object's faces; counts the reasons of dropped ones into ``dropped``.
+    """SC candidates on the object's faces; records the dropped ones (key, reason) in ``dropped``.
 
     ``sample_spacing`` is the cloud's voxel size, m (closes the mask's sampling holes).
     """
     radius = max(object_radius(obj), 1e-6)
     candidates: list[Candidate] = []
     if not surfaces:
-        dropped["no surface"] += 1
-    for surface in surfaces:
-        candidates += _face_candidates(obj, surface, config, radius, dropped, sample_spacing)
+        dropped.drop("no surface", f"sc:{obj.id}")
+    for k, surface in enumerate(surfaces):
+        candidates += _face_candidates(obj, surface, config, radius, dropped, sample_spacing, f"sc:{obj.id}:face {k}")
     unique: dict[str, Candidate] = {}
     for c in candidates:
         unique.setdefault(c.key, c)
@@ -83,47 +82,48 @@ def suction_candidates(
 
 
 def _face_candidates(
-    obj: ObjectSegment, surface: Surface, config: SuctionConfig, radius: float, dropped: Counter[str],
-    sample_spacing: float,
+    obj: ObjectSegment, surface: Surface, config: SuctionConfig, radius: float, dropped: DropLog,
+    sample_spacing: float, face: str,
 ) -> list[Candidate]:
     normal = surface.normal
     tilt = float(np.degrees(np.arccos(np.clip(np.dot(-normal, DOWN), -1.0, 1.0))))
     if tilt > config.max_tilt:
-        dropped["face tilted away from the camera"] += 1
+        dropped.drop("face tilted away from the camera", face)
         return []
-    face = obj.points[surface.index[surface.inliers]]
-    if len(face) < MIN_POINTS_UNDER_CUP:
-        dropped["face too small for the cup"] += 1
+    face_points = obj.points[surface.index[surface.inliers]]
+    if len(face_points) < MIN_POINTS_UNDER_CUP:
+        dropped.drop("face too small for the cup", face)
         return []
     e1, e2 = plane_basis(normal)
     anchor = -surface.offset * normal  # the plane point nearest the origin
-    uv = np.stack([(face - anchor) @ e1, (face - anchor) @ e2], axis=1)
+    uv = np.stack([(face_points - anchor) @ e1, (face_points - anchor) @ e2], axis=1)
     grid = grid_mask(uv, config.grid, config.opening_kernel, sample_spacing)
     centre = mask_centroid(grid.mask)
     if centre is None:
-        dropped["face too small for the cup"] += 1
+        dropped.drop("face too small for the cup", face)
         return []
     step = max(1, round(config.skeleton_step / grid.resolution))
     cells = np.vstack([np.rint(centre)[None, :].astype(np.intp), skeleton_cells(grid.mask, step)])
     coverage = disc_coverage(grid.mask, cells, disc(config.cup_radius / grid.resolution))
     on_disc = coverage >= config.cup_coverage
+    cell_uv = grid.to_plane(cells)
+    cell_keys = [f"sc:{obj.id}:{mm(anchor + u * e1 + v * e2)}" for u, v in cell_uv]
     if not on_disc.any():
-        dropped["face too small for the cup"] += len(cells)
+        dropped.drop_all("face too small for the cup", cell_keys)
         return []
-    dropped["cup disc off the face"] += int(np.count_nonzero(~on_disc))
+    dropped.drop_all("cup disc off the face", [k for k, on in zip(cell_keys, on_disc) if not on])
     all_uv = np.stack([(obj.points - anchor) @ e1, (obj.points - anchor) @ e2], axis=1)
     heights = obj.points @ normal + surface.offset
     out = []
-    for cell, share in zip(cells[on_disc], coverage[on_disc]):
-        point_uv = grid.to_plane(cell[None, :])[0]
+    for point_uv, share, key in zip(cell_uv[on_disc], coverage[on_disc], np.array(cell_keys)[on_disc]):
         under = np.linalg.norm(all_uv - point_uv, axis=1) <= config.cup_radius
         under &= np.abs(heights) <= 4 * config.max_spread  # this face, not one far behind it
         if np.count_nonzero(under) < MIN_POINTS_UNDER_CUP:
-            dropped["too few points under the cup"] += 1
+            dropped.drop("too few points under the cup", str(key))
             continue
         spread = sector_spread(all_uv[under] - point_uv, heights[under], config.cup_radius)
         if spread > config.max_spread:
-            dropped["irregular surface under the cup"] += 1
+            dropped.drop("irregular surface under the cup", str(key))
             continue
         point = anchor + point_uv[0] * e1 + point_uv[1] * e2
         d_cog = float(np.linalg.norm(point - obj.centroid))

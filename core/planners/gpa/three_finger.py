@@ -13,13 +13,12 @@ from the vertex to the contacts' mean, deeper is better up to the fingers' reach
 
 from __future__ import annotations
 
-from collections import Counter
-
 import numpy as np
 import numpy.typing as npt
 
 from core.planners.gpa.candidate import Candidate, frame_from_z, mm
 from core.planners.gpa.config import ThreeFingerConfig
+from core.planners.gpa.reasons import DropLog
 from core.planners.gpa.segments import ObjectSegment
 
 MIN_CLUSTER_POINTS = 20  # ours
@@ -57,23 +56,23 @@ def bounding_ellipse(xy: npt.NDArray[np.float64]) -> tuple[npt.NDArray[np.float6
 
 
 def three_finger_candidates(
-    obj: ObjectSegment, table_z: float, config: ThreeFingerConfig, dropped: Counter[str]
+    obj: ObjectSegment, table_z: float, config: ThreeFingerConfig, dropped: DropLog
 ) -> list[Candidate]:
-    """FTF triples on the object's bounding cylinder; counts dropped ones into ``dropped``."""
+    """FTF triples on the object's bounding cylinder; an object dropped whole is recorded in ``dropped``."""
     points = _largest_cluster(obj.points, config)
     if len(points) < MIN_CLUSTER_POINTS:
-        dropped["too few points after filtering"] += 1
+        dropped.drop("too few points after filtering", f"ftf:{obj.id}")
         return []
     vertex = points[points[:, 2].argmax()]
     centre, axes, theta = bounding_ellipse(points[:, :2])
     if 2.0 * axes.max() > config.max_diameter:
-        dropped["wider than the open hand"] += 1
+        dropped.drop("wider than the open hand", f"ftf:{obj.id}")
         return []
     widest_z = max(vertex[2] - float(axes.mean()), table_z)
     lowest_z = max(table_z + config.min_contact_height, vertex[2] - config.finger_reach)
     top_ring = widest_z - config.ring_spacing  # strictly below the widest point (§3.4)
     if lowest_z > top_ring:
-        dropped["no wall below the widest point within the fingers' reach"] += 1
+        dropped.drop("no wall below the widest point within the fingers' reach", f"ftf:{obj.id}")
         return []
     heights = np.arange(top_ring, lowest_z - 1e-9, -config.ring_spacing)
     starts = np.radians(np.arange(0.0, 120.0, config.slice_angle))

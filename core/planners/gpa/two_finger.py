@@ -22,7 +22,6 @@ the distance from the centroid and the grasp depth".
 from __future__ import annotations
 
 import itertools
-from collections import Counter
 from dataclasses import dataclass
 
 import numpy as np
@@ -32,6 +31,7 @@ from core.grasps import GripperSpec
 from core.planners.gpa.candidate import Candidate, mm
 from core.planners.gpa.config import TwoFingerConfig
 from core.planners.gpa.masks import grid_mask
+from core.planners.gpa.reasons import DropLog
 from core.planners.gpa.segments import ObjectSegment
 from core.planners.gpa.suction import object_radius
 from core.planners.gpa.surfaces import Surface
@@ -192,25 +192,26 @@ def _grip(
     config: TwoFingerConfig,
     table_z: float,
     mode: str,
-    dropped: Counter[str],
+    dropped: DropLog,
+    subject: str,
 ) -> Candidate | None:
-    """The grasp between two walls, or None (the reason counted in ``dropped``)."""
+    """The grasp between two walls, or None (the reason recorded in ``dropped`` for ``subject``)."""
     cos = float(np.dot(wall_i.normal, -wall_j.normal))
     angle = float(np.degrees(np.arccos(np.clip(cos, -1.0, 1.0))))
     if angle > config.max_parallel_angle:
-        dropped["walls not quasi-parallel"] += 1
+        dropped.drop("walls not quasi-parallel", subject)
         return None
     closing = wall_i.normal - wall_j.normal
     closing /= np.linalg.norm(closing)
     if np.dot(wall_j.centre - wall_i.centre, closing) >= 0:  # j must lie behind i's outward side
-        dropped["walls not facing each other"] += 1
+        dropped.drop("walls not facing each other", subject)
         return None
     along = np.array([-closing[1], closing[0]])
     t_i = sorted([float(wall_i.a @ along), float(wall_i.b @ along)])
     t_j = sorted([float(wall_j.a @ along), float(wall_j.b @ along)])
     low, high = max(t_i[0], t_j[0]), min(t_i[1], t_j[1])
     if high <= low:
-        dropped["walls not opposite each other"] += 1
+        dropped.drop("walls not opposite each other", subject)
         return None
     t_cog = float(obj.centroid[:2] @ along)
     if centroid_projection and low <= t_cog <= high:
@@ -220,7 +221,7 @@ def _grip(
     s_i, s_j = float(wall_i.a @ closing), float(wall_j.a @ closing)
     width = abs(s_i - s_j)
     if not gripper.min_width <= width <= gripper.max_width - PALM_MARGIN:
-        dropped["walls too far apart" if width > gripper.min_width else "walls too close"] += 1
+        dropped.drop("walls too far apart" if width > gripper.min_width else "walls too close", subject)
         return None
     vertex_z = float(obj.points[:, 2].max())
     # the origin is the TCP, tip_offset above the fingertips; the palm's underside is finger_depth
@@ -228,14 +229,14 @@ def _grip(
     z = max(grip_z, vertex_z + PALM_MARGIN - gripper.finger_depth + gripper.tip_offset,
             table_z + config.min_grip_height)
     if z > min(wall_i.top_z, wall_j.top_z):
-        dropped["no wall to grip above the table"] += 1
+        dropped.drop("no wall to grip above the table", subject)
         return None
     middle_xy = t * along + 0.5 * (s_i + s_j) * closing
     centre = np.array([middle_xy[0], middle_xy[1], z])
     y = np.array([closing[0], closing[1], 0.0])
     opening = finger_opening(obj.points, centre, y, width, gripper, config)
     if opening is None:
-        dropped["object wider than the hand between the fingers"] += 1
+        dropped.drop("object wider than the hand between the fingers", subject)
         return None
     T = np.eye(4)
     T[:3, 0], T[:3, 1], T[:3, 2], T[:3, 3] = np.cross(y, DOWN), y, DOWN, centre
@@ -256,45 +257,52 @@ def _grip(
     )
 
 
-def _unique(candidates: list[Candidate]) -> list[Candidate]:
+def _unique(found: list[tuple[str, Candidate]], dropped: DropLog) -> list[Candidate]:
+    """The candidates of (wall-pair subject, candidate) pairs, one per key (a repeat is recorded as dropped)."""
     seen: dict[str, Candidate] = {}
-    for c in candidates:
-        seen.setdefault(c.key, c)
+    for subject, c in found:
+        if c.key in seen:
+            dropped.drop(f"the same grasp as {c.key}", subject)
+        else:
+            seen[c.key] = c
     return list(seen.values())
 
 
 def cluster_candidates(
     obj: ObjectSegment, surfaces: list[Surface], table_z: float, gripper: GripperSpec,
-    config: TwoFingerConfig, dropped: Counter[str],
+    config: TwoFingerConfig, dropped: DropLog,
 ) -> list[Candidate]:
-    """Cluster's two-finger candidates of one object."""
+    """Cluster's two-finger candidates of one object (a wall pair's subject: ``cluster:<id>:walls i-j``)."""
     walls = cluster_walls(obj, surfaces, config)
     if len(walls) < 2:
-        dropped["fewer than two walls"] += 1
+        dropped.drop("fewer than two walls", f"cluster:{obj.id}")
         return []
     out = []
     for i in range(len(walls)):
         for j in range(i + 1, len(walls)):
             wall_i, wall_j = walls[i], walls[j]
             grip_z = min(wall_i.top_z, wall_j.top_z) - config.wall_height
-            c = _grip(wall_i, wall_j, obj, True, grip_z, gripper, config, table_z, "cluster", dropped)
+            subject = f"cluster:{obj.id}:walls {i}-{j}"
+            c = _grip(wall_i, wall_j, obj, True, grip_z, gripper, config, table_z, "cluster", dropped, subject)
             if c is not None:
-                out.append(c)
-    return _unique(out)
+                out.append((subject, c))
+    return _unique(out, dropped)
 
 
 def bbox_candidates(
-    obj: ObjectSegment, table_z: float, gripper: GripperSpec, config: TwoFingerConfig, dropped: Counter[str],
+    obj: ObjectSegment, table_z: float, gripper: GripperSpec, config: TwoFingerConfig, dropped: DropLog,
     sample_spacing: float = 0.0,
 ) -> list[Candidate]:
-    """BBox's two-finger candidates of one object (grip height CoG_z; spacing: the cloud's voxel, m)."""
+    """BBox's two-finger candidates of one object (grip height CoG_z; spacing: the cloud's voxel, m;
+    a wall pair's subject: ``bbox:<id>:sides <k>.<a>-<k+2>.<b>``)."""
     sides = bbox_walls(obj, config, gripper.finger_width, sample_spacing)
     cog_z = float(obj.centroid[2])
     out = []
     for k in (0, 1):
-        for wall_i in sides[k]:
-            for wall_j in sides[k + 2]:
-                c = _grip(wall_i, wall_j, obj, False, cog_z, gripper, config, table_z, "bbox", dropped)
+        for a, wall_i in enumerate(sides[k]):
+            for b, wall_j in enumerate(sides[k + 2]):
+                subject = f"bbox:{obj.id}:sides {k}.{a}-{k + 2}.{b}"
+                c = _grip(wall_i, wall_j, obj, False, cog_z, gripper, config, table_z, "bbox", dropped, subject)
                 if c is not None:
-                    out.append(c)
-    return _unique(out)
+                    out.append((subject, c))
+    return _unique(out, dropped)

@@ -63,3 +63,14 @@ def test_each_planner_runs_from_the_cli_on_a_shipped_pile(planner: str) -> None:
     assert all(g["kind"] in ("suction", "three_finger", "two_finger") for g in plan["grasps"])
     objects = [line for line in done.stderr.splitlines() if line.startswith("object ")]
     assert objects and all("kept" in line or "not planned" in line for line in objects)
+
+
+def test_plan_reasons_prints_why_each_candidate_was_kept_or_dropped(two_objects: Path) -> None:
+    done = _run("plan", str(two_objects), "--planner", "gpa", "--top", "0", "--reasons")
+    assert done.returncode == 0, done.stderr
+    plan = json.loads(done.stdout)  # stdout stays the plan JSON
+    lines = [line for line in done.stderr.splitlines() if line.startswith("object ") and "  kept: " in line]
+    kept_keys = {line.split()[3] for line in lines}
+    assert kept_keys == {g["key"] for g in plan["grasps"]}
+    assert any("  dropped: " in line for line in done.stderr.splitlines())
+    assert "object 2 three_finger: gpa:ftf:2:" in done.stderr
