@@ -40,10 +40,11 @@ def predict(model: LoadedModel, inputs: npt.NDArray[np.float32], batch_size: int
     """
     size = inputs.shape[-1]
     results: list[tuple[Rectangles, npt.NDArray[np.float64]]] = []
-    model.net.eval()
+    net = model.inference_net()  # batch norm folded, channels-last (made once per model)
     with torch.inference_mode():
         for start in range(0, len(inputs), batch_size):
-            out = model.net(torch.from_numpy(np.ascontiguousarray(inputs[start : start + batch_size]))).numpy()
+            batch = torch.from_numpy(np.ascontiguousarray(inputs[start : start + batch_size]))
+            out = net(batch.contiguous(memory_format=torch.channels_last)).numpy()
             for row in out:
                 if model.head == "direct":
                     results.append((decode_params(row[None], size), np.ones(1)))

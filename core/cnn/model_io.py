@@ -44,11 +44,24 @@ class LoadedModel:
     path: str = ""
     train: dict[str, Any] = field(default_factory=dict)
     metrics: dict[str, Any] = field(default_factory=dict)
+    _inference: GraspNet | None = field(default=None, repr=False, compare=False)
 
     @property
     def head(self) -> str:
         """``direct`` or ``grid``."""
         return self.net.config.head
+
+    def inference_net(self) -> GraspNet:
+        """``net`` folded for inference (``network.inference_copy``), made on the first call.
+
+        Made from the weights ``net`` has then: a model is not trained further once loaded
+        (``core.cnn.train`` builds its ``LoadedModel`` after the last step).
+        """
+        if self._inference is None:
+            from core.cnn.network import inference_copy
+
+            self._inference = inference_copy(self.net)
+        return self._inference
 
 
 def save_model(

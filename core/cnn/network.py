@@ -13,10 +13,15 @@ cores, a ResNet-18/50 would overfit and take hours an epoch; this one has about
 
 Input: (B, 3, S, S) RG-D (:mod:`core.cnn.preprocess`), S a multiple of 16.
 Output: ``direct``: (B, 6); ``grid``: (B, 7, S/16, S/16) (:mod:`core.cnn.heads`).
+
+For inference, :func:`inference_copy` folds every batch norm into the convolution before
+it and stores the weights channels-last: the same function (to float rounding) in about
+60 % of the CPU time of the training network's eval mode (``benchmarks/bench_cnn.py``).
 """
 
 from __future__ import annotations
 
+import copy
 from dataclasses import asdict, dataclass
 
 import torch
@@ -120,3 +125,40 @@ class GraspNet(nn.Module):
 def parameter_count(model: nn.Module) -> int:
     """Number of trainable parameters."""
     return sum(p.numel() for p in model.parameters() if p.requires_grad)
+
+
+def _fold(conv: nn.Conv2d, bn: nn.Module) -> nn.Conv2d:
+    from torch.nn.utils.fusion import fuse_conv_bn_eval
+
+    return fuse_conv_bn_eval(conv, bn) if isinstance(bn, nn.BatchNorm2d) else conv
+
+
+def _fold_sequential(seq: nn.Sequential) -> nn.Sequential:
+    """The sequence with each (Conv2d, BatchNorm2d) pair folded into one convolution."""
+    modules, layers = list(seq), []
+    i = 0
+    while i < len(modules):
+        if i + 1 < len(modules) and isinstance(modules[i], nn.Conv2d) and isinstance(modules[i + 1], nn.BatchNorm2d):
+            layers.append(_fold(modules[i], modules[i + 1]))
+            i += 2
+        else:
+            layers.append(modules[i])
+            i += 1
+    return nn.Sequential(*layers)
+
+
+def inference_copy(net: GraspNet) -> GraspNet:
+    """An eval-mode copy of ``net`` for inference: batch norms folded into the convolutions,
+    weights channels-last, no gradients. Feed it channels-last inputs
+    (``x.contiguous(memory_format=torch.channels_last)``); ``net`` is not changed."""
+    fast = copy.deepcopy(net).eval()
+    fast.stem = _fold_sequential(fast.stem)
+    for block in fast.stages:
+        block.conv1, block.bn1 = _fold(block.conv1, block.bn1), nn.Identity()
+        block.conv2, block.bn2 = _fold(block.conv2, block.bn2), nn.Identity()
+        if isinstance(block.shortcut, nn.Sequential):
+            block.shortcut = _fold_sequential(block.shortcut)
+    fast = fast.to(memory_format=torch.channels_last)
+    for parameter in fast.parameters():
+        parameter.requires_grad_(False)
+    return fast

@@ -48,13 +48,8 @@ INFERENCE_THREADS = 1
 def rectangle_keys(rects: Rectangles) -> npt.NDArray[np.str_]:
     """(N,) ``cnn:u,v,θ,h,w`` keys of rectangles with whole-pixel/degree parameters."""
     p = rects.params()
-    return np.array(
-        [
-            f"{KEY_PREFIX}{KEY_SEPARATOR}{int(x)},{int(y)},{int(t)},{int(h)},{int(w)}"
-            for x, y, t, h, w in np.column_stack([p[:, :2], np.rad2deg(p[:, 2]), p[:, 3:]]).round().astype(int)
-        ],
-        dtype=str,
-    )
+    rows = np.column_stack([p[:, :2], np.rad2deg(p[:, 2]), p[:, 3:]]).round().astype(int).tolist()  # Python ints
+    return np.array([f"{KEY_PREFIX}{KEY_SEPARATOR}{x},{y},{t},{h},{w}" for x, y, t, h, w in rows], dtype=str)
 
 
 def round_rectangles(rects: Rectangles) -> Rectangles:

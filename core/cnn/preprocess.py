@@ -102,13 +102,13 @@ def rgd_input(
     window = window_for(depth.shape, config)
     u0, v0, size = int(window.u0), int(window.v0), int(window.size)
     S = config.input_size
-    rg = rgb[v0 : v0 + size, u0 : u0 + size, :2].astype(np.float32) / 255.0
+    stacked = np.empty((size, size, 3), dtype=np.float32)  # R, G, D written in place (no stacking copy)
+    np.divide(rgb[v0 : v0 + size, u0 : u0 + size, :2], np.float32(255.0), out=stacked[..., :2])
     d = np.asarray(depth[v0 : v0 + size, u0 : u0 + size], dtype=np.float32)
     ok = np.isfinite(d) & (d > 0)
     median = float(np.median(d[ok])) if ok.any() else 1.0
     d = np.where(ok, d, median)
-    channel = np.clip(0.5 + (median - d) / config.depth_span, 0.0, 1.0).astype(np.float32)
-    stacked = np.dstack([rg, channel])
+    stacked[..., 2] = np.clip(0.5 + (median - d) / config.depth_span, 0.0, 1.0)
     resized = cv2.resize(stacked, (S, S), interpolation=cv2.INTER_AREA)
     return np.ascontiguousarray(resized.transpose(2, 0, 1)), window
 

@@ -121,3 +121,29 @@ def test_network_matches_the_naive_numpy_forward(head: str):
         fast = net(torch.from_numpy(x[None])).numpy()[0]
     state = {k: v.numpy() for k, v in net.state_dict().items()}
     np.testing.assert_allclose(reference_forward(state, config, x), fast, rtol=1e-4, atol=1e-4)
+
+
+@pytest.mark.parametrize("head", ["grid", "direct"])
+def test_the_folded_inference_copy_is_the_same_function(head: str):
+    from core.cnn.network import inference_copy
+
+    torch.manual_seed(5)
+    config = NetworkConfig(head=head, widths=(8, 12, 16, 24), fc_units=32)
+    net = GraspNet(config)
+    with torch.no_grad():  # non-trivial batch-norm statistics, so folding them matters
+        for module in net.modules():
+            if isinstance(module, torch.nn.BatchNorm2d):
+                module.running_mean.uniform_(-0.2, 0.2)
+                module.running_var.uniform_(0.5, 1.5)
+                module.weight.uniform_(0.5, 1.5)
+                module.bias.uniform_(-0.2, 0.2)
+    net.eval()
+    before = {k: v.clone() for k, v in net.state_dict().items()}
+    fast = inference_copy(net)
+    assert not any(isinstance(m, torch.nn.BatchNorm2d) for m in fast.modules())
+    x = torch.from_numpy(np.random.default_rng(1).random((2, 3, 64, 64), dtype=np.float32))
+    with torch.inference_mode():
+        expected = net(x).numpy()
+        got = fast(x.contiguous(memory_format=torch.channels_last)).numpy()
+    np.testing.assert_allclose(got, expected, rtol=1e-4, atol=1e-5)
+    assert all(torch.equal(v, net.state_dict()[k]) for k, v in before.items())  # the original is untouched
