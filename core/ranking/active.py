@@ -23,7 +23,7 @@ import numpy as np
 import numpy.typing as npt
 
 SUGGEST_TOP_K = 10  # NDCG@10's cut-off (seed 001 §3.5)
-STRATEGIES = ("suggested", "disagree", "greedy", "random")
+STRATEGIES = ("suggested", "disagree", "mixed", "greedy", "random")
 
 
 def score_margins(scores: npt.ArrayLike) -> npt.NDArray[np.float64]:
@@ -137,7 +137,10 @@ def next_by_strategy(
     reference: npt.ArrayLike | None = None,
 ) -> int | None:
     """The next candidate by ``suggested`` (:func:`suggest_next`), ``disagree`` (:func:`most_disputed`
-    against ``reference``), ``greedy`` (the best unlabeled) or ``random``."""
+    against ``reference``), ``mixed`` (``disagree`` when the scene has an even number of labels,
+    ``random`` when odd: half the labels explore), ``greedy`` (the best unlabeled) or ``random``."""
+    if strategy == "mixed":
+        strategy = "random" if int(np.count_nonzero(labeled)) % 2 else "disagree"
     if strategy == "suggested":
         return suggest_next(scores, labeled, eligible, top_k)
     if strategy == "disagree":

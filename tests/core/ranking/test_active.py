@@ -68,3 +68,15 @@ def test_most_disputed_matches_a_brute_force_oracle():
             ):
                 expected = i
         assert most_disputed(scores, reference, labeled, eligible) == expected
+
+
+def test_mixed_alternates_disagree_and_random_by_the_scene_label_count():
+    from core.ranking.active import most_disputed
+
+    scores = np.array([5.0, 4.0, 3.0, 2.0, 1.0])
+    reference = np.array([1.0, 2.0, 3.0, 4.0, 5.0])  # the reverse: candidate 0 is the most disputed
+    even = np.array([False, False, False, True, True])  # two labels: disagree's turn
+    assert next_by_strategy("mixed", scores, even, reference=reference) == most_disputed(scores, reference, even) == 0
+    odd = np.array([False, False, False, False, True])  # one label: random's turn, among the unlabeled
+    picks = {next_by_strategy("mixed", scores, odd, rng=np.random.default_rng(s), reference=reference) for s in range(40)}
+    assert picks == {0, 1, 2, 3}
