@@ -31,7 +31,7 @@ COMMANDS: CommandTable = {
     "simlabel": "sim:simlabel",
     "eval": "sim:eval_",
     "train": "train:train",
-    "cnn": {"generate": "cnn:generate", "stats": "cnn:stats", "train": "cnn:train", "evaluate": "cnn:evaluate", "export": "cnn:export", "sim": "cnn:sim"},
+    "cnn": {"generate": "cnn:generate", "stats": "cnn:stats", "train": "cnn:train", "evaluate": "cnn:evaluate", "export": "cnn:export", "sim": "cnn:sim", "label": "cnn:label"},
 }
 
 EXIT_USAGE = 2  # user mistakes: bad scene, bad argument

@@ -92,6 +92,41 @@ def rectangle_key(rect_params: np.ndarray) -> str:
     return f"rect:{x:.1f},{y:.1f},{np.rad2deg(theta):.1f},{h:.1f},{w:.1f}"
 
 
+def label_rectangles(scene: Any, config: RectLabelConfig, index: int) -> tuple[Any, np.ndarray, np.ndarray, list[list[str]]]:
+    """Sample rectangles on a scene's object masks and sim-label each (steps 2-4 of the module docstring).
+
+    Rectangles come from ``default_rng([config.seed, index, 1])``; each runs ``config.trials``
+    perturbed floating-hand trials in the scene's world (its ``objects`` and ``segmentation``).
+
+    Returns:
+        (rectangles, (N,) owner object ids, (N,) success fractions, per rectangle its trials' reasons).
+    """
+    from core.cnn.mapping import rectangles_to_grasps
+    from core.cnn.sampling import sample_scene
+    from sim.execute import execute_grasp
+    from sim.perturb import trial_perturbation
+    from sim.world import build_world
+
+    rng = np.random.default_rng([config.seed, index, 1])
+    rects, owners = sample_scene(scene.segmentation, config.sampling, rng)
+    grasps = rectangles_to_grasps(scene, rects)
+    fractions, reasons = [], []
+    with build_world(scene) as world:
+        for i, params in enumerate(rects.params()):
+            key = rectangle_key(params)
+            trial_reasons = []
+            for trial in range(config.trials):
+                p = trial_perturbation(config.seed, scene.name, key, trial, config.perturbation)
+                outcome = execute_grasp(
+                    world, p.apply(grasps.T_world_grasp[i]), float(grasps.width[i]),
+                    mode="floating", seed=config.seed, friction_scale=p.friction_scale,
+                )
+                trial_reasons.append(outcome.reason)
+            fractions.append(sum(r == "success" for r in trial_reasons) / config.trials)
+            reasons.append(trial_reasons)
+    return rects, owners, np.asarray(fractions, dtype=np.float64), reasons
+
+
 def label_one_scene(config: RectLabelConfig, index: int) -> tuple[Any, dict[str, Any]]:
     """Generate scene ``index``, sample and sim-label its rectangles (runs in a worker).
 
@@ -99,34 +134,12 @@ def label_one_scene(config: RectLabelConfig, index: int) -> tuple[Any, dict[str,
         The ``CornellImage`` and its meta dict (JSON-ready).
     """
     from core.cnn.cornell import CornellImage
-    from core.cnn.mapping import rectangles_to_grasps
-    from core.cnn.sampling import sample_scene
     from sim.bullet import stdout_to_stderr
-    from sim.execute import execute_grasp
-    from sim.perturb import trial_perturbation
     from sim.scenegen import SceneGenConfig, generate_scene
-    from sim.world import build_world
 
     with stdout_to_stderr():
         scene = generate_scene(SceneGenConfig(kind=config.kind), seed=config.seed, index=index)
-        rng = np.random.default_rng([config.seed, index, 1])
-        rects, owners = sample_scene(scene.segmentation, config.sampling, rng)
-        grasps = rectangles_to_grasps(scene, rects)
-        fractions, reasons = [], []
-        with build_world(scene) as world:
-            for i, params in enumerate(rects.params()):
-                key = rectangle_key(params)
-                trial_reasons = []
-                for trial in range(config.trials):
-                    p = trial_perturbation(config.seed, scene.name, key, trial, config.perturbation)
-                    outcome = execute_grasp(
-                        world, p.apply(grasps.T_world_grasp[i]), float(grasps.width[i]),
-                        mode="floating", seed=config.seed, friction_scale=p.friction_scale,
-                    )
-                    trial_reasons.append(outcome.reason)
-                fractions.append(sum(r == "success" for r in trial_reasons) / config.trials)
-                reasons.append(trial_reasons)
-    fraction = np.asarray(fractions, dtype=np.float64)
+        rects, owners, fraction, reasons = label_rectangles(scene, config, index)
     positive = fraction >= config.positive_fraction - 1e-9
     stem = image_stem(config.kind, index)
     image = CornellImage(stem, scene.rgb, scene.depth, rects.subset(positive), rects.subset(~positive))

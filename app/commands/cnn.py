@@ -11,7 +11,10 @@
 - ``cnn export SCENE... OUT``: scene folders to Cornell files, with the CNN's
   rectangles (or none) as the positives;
 - ``cnn sim``: every planner's top-1 on the same generated scenes, run on the
-  two-finger and the three-finger hand (``sim.cnn_eval``).
+  two-finger and the three-finger hand (``sim.cnn_eval``);
+- ``cnn label SCENE``: sim-label rectangles on a scene folder's objects and write them
+  beside its ``scene.json`` as ``cpos.txt`` / ``cneg.txt``, which the browser's Images
+  panel shows beside the CNN's rectangles.
 
 Stdout carries only the JSON result; progress goes to stderr. torch is imported only
 inside the commands that need it.
@@ -229,6 +232,56 @@ def sim(
         out.parent.mkdir(parents=True, exist_ok=True)
         out.write_text(json.dumps(result, indent=1) + "\n")
     print(json.dumps({k: v for k, v in result.items() if k != "rows"}, indent=1))
+    return 0
+
+
+def label(
+    scene: Positional[Annotated[str, arg(metavar="SCENE")]],
+    out: Path | None = None,
+    seed: int = 0,
+    trials: int = 2,
+    per_object: int = 24,
+) -> int:
+    """Sim-label rectangles on a scene's objects; write cpos.txt (positives) and cneg.txt into its folder.
+
+    Rectangles are sampled on each object's mask as for the training data (``cnn generate``)
+    and each runs TRIALS perturbed trials on the floating Panda hand; positive = every trial
+    lifts the object. The browser's Images panel draws them beside the CNN's rectangles.
+
+    Args:
+        scene: a scene folder (with segmentation.png and objects) or a shipped scene name.
+        out: the folder to write the two files into (default: the scene folder itself).
+        seed: seeds the rectangles and the perturbations.
+        trials: perturbed floating-hand trials per rectangle.
+        per_object: rectangles sampled per object.
+    """
+    from dataclasses import replace
+
+    from app.rect_overlay import NEGATIVE_FILE, POSITIVE_FILE
+    from core.cnn.cornell import write_rectangles
+    from core.scene_io import load_any, resolve_scene
+    from sim.bullet import stdout_to_stderr
+    from sim.rectlabel import RectLabelConfig, label_rectangles
+
+    try:
+        base = RectLabelConfig(seed=seed, trials=trials)
+        config = replace(base, sampling=replace(base.sampling, per_object=per_object))
+    except ValueError as exc:
+        raise GraspLabError(f"cnn label: {exc}") from None
+    loaded = load_any(scene)
+    folder = out if out is not None else resolve_scene(scene)
+    if not folder.is_dir() and out is None:
+        raise GraspLabError(f"cnn label: {folder}: not a scene folder; give --out FOLDER")
+    if loaded.segmentation is None or not loaded.objects:
+        raise GraspLabError(f"cnn label: {scene}: segmentation/objects: the scene needs both to be simulated")
+    with stdout_to_stderr():
+        rects, _, fraction, _ = label_rectangles(loaded, config, 0)
+    positive = fraction >= config.positive_fraction - 1e-9
+    folder.mkdir(parents=True, exist_ok=True)
+    write_rectangles(folder / POSITIVE_FILE, rects.subset(positive))
+    write_rectangles(folder / NEGATIVE_FILE, rects.subset(~positive))
+    print(json.dumps({"scene": loaded.name, "folder": str(folder), "rectangles": len(rects),
+                      "positives": int(positive.sum()), "negatives": int((~positive).sum())}, indent=1))
     return 0
 
 

@@ -70,3 +70,27 @@ def test_bad_inputs_are_one_line_errors(tmp_path: Path):
     assert "old.pt: format: expected 'grasplab.cnn_model/1', got 'grasplab.cnn_model/0'" in line
     line = _one_line_error(_grasplab("cnn", "train", str(data), "--epochs", "0"))
     assert "TrainConfig.epochs" in line
+
+
+def test_label_writes_the_scene_folders_labeled_rectangles_seeded(tmp_path: Path):
+    import shutil
+
+    from app.rect_overlay import labeled_rectangles
+    from core.scene_io import static_scenes_dir
+
+    scene = tmp_path / "single_000"
+    shutil.copytree(static_scenes_dir() / "single_000", scene)
+    args = ("cnn", "label", str(scene), "--trials", "1", "--per-object", "4", "--seed", "3")
+    result = _grasplab(*args)
+    assert result.returncode == 0, result.stderr
+    summary = json.loads(result.stdout)  # stdout is the JSON only (pybullet's banner goes to stderr)
+    assert summary["rectangles"] == 4 == summary["positives"] + summary["negatives"]
+    labeled = labeled_rectangles(scene)
+    assert labeled is not None
+    assert (len(labeled.positives), len(labeled.negatives)) == (summary["positives"], summary["negatives"])
+    first = (scene / "cpos.txt").read_text(), (scene / "cneg.txt").read_text()
+    elsewhere = tmp_path / "again"
+    assert _grasplab(*args, "--out", str(elsewhere)).returncode == 0
+    assert ((elsewhere / "cpos.txt").read_text(), (elsewhere / "cneg.txt").read_text()) == first  # seeded
+    bad = _grasplab("cnn", "label", str(scene), "--trials", "0")
+    assert "cnn label: RectLabelConfig.trials" in _one_line_error(bad)
