@@ -82,14 +82,20 @@ def test_range_filter_changes_count(page, server, ranked_keys) -> None:
 
 
 def test_two_contexts_select_independently(browser, server, ranked_keys) -> None:
+    """Two browsers, one server: each selects on its own.
+
+    Each page is opened (and its sign-in answered) before the next one starts loading, and
+    buttons are pressed with ``ui.click`` (no wait for the element to hold still over
+    animation frames, which two SwiftShader pages on a loaded machine draw seconds apart).
+    """
     url, _ = server
     pages = []
-    for _ in range(2):
-        context = browser.new_context(viewport={"width": 1280, "height": 800})
-        pages.append(context.new_page())
     try:
-        for p in pages:
-            open_page(p, url, len(ranked_keys))
+        for _ in range(2):
+            context = browser.new_context(viewport={"width": 1280, "height": 800})
+            context.set_default_timeout(LOAD_TIMEOUT_MS)
+            pages.append(context.new_page())
+            open_page(pages[-1], url, len(ranked_keys))
         click(pages[0], "Next")
         click(pages[1], "Previous")  # wraps to the worst candidate
         wait_for_input_value(pages[0], ranked_keys[0])

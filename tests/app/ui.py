@@ -7,7 +7,10 @@ import re
 
 import numpy as np
 
-LOAD_TIMEOUT_MS = 90_000  # SwiftShader on 2 cores draws slowly
+# SwiftShader on 2 shared cores: on a loaded machine a viser page draws one frame every few
+# seconds and its sign-in modal can take minutes to arrive. A timeout only bounds a failure.
+LOAD_TIMEOUT_MS = 300_000
+POLL_MS = 250  # page.wait_for_function polls on a timer, not on animation frames
 COUNT_RE = re.compile(r"showing ([\d,]+) of ([\d,]+)")
 
 
@@ -26,7 +29,20 @@ def choose(page, label: str, option: str) -> None:
 
 
 def click(page, name: str) -> None:
-    page.get_by_role("button", name=name, exact=True).click()
+    """Press the viser button ``name`` once it is shown and enabled.
+
+    The click is dispatched to the button itself: a Playwright mouse click first waits for
+    the element to hold still over two animation frames, and a SwiftShader page on a
+    loaded machine draws a frame only every few seconds (the cause of the two-context
+    test's time-outs on "View only"). The button's own handler runs as on a real click,
+    and a disabled button ignores it as it would a real one.
+    """
+    from playwright.sync_api import expect
+
+    button = page.get_by_role("button", name=name, exact=True).first
+    button.wait_for(state="visible", timeout=LOAD_TIMEOUT_MS)
+    expect(button).to_be_enabled(timeout=LOAD_TIMEOUT_MS)
+    button.dispatch_event("click")
 
 
 def count_line(page) -> tuple[int, int]:
@@ -62,7 +78,7 @@ def wait_for_input_value(page, value: str) -> None:
     """Wait until some text input (e.g. the selection's Key box) holds ``value``."""
     page.wait_for_function(
         "v => [...document.querySelectorAll('input')].some(i => i.value === v)", arg=value,
-        timeout=LOAD_TIMEOUT_MS,
+        timeout=LOAD_TIMEOUT_MS, polling=POLL_MS,
     )
 
 
@@ -83,20 +99,26 @@ def fill_key(page, key: str) -> None:
 
 def view_only(page) -> None:
     """Answer the sign-in modal with "View only"."""
-    page.get_by_role("button", name="View only", exact=True).click(timeout=LOAD_TIMEOUT_MS)
+    click(page, "View only")
 
 
 def sign_in(page, name: str) -> None:
     """Answer the sign-in modal with a labeler name."""
     text_input(page, "Your name").fill(name, timeout=LOAD_TIMEOUT_MS)
-    page.get_by_role("button", name="Start labeling", exact=True).click()
+    click(page, "Start labeling")
     page.get_by_role("button", name="Switch labeler", exact=True).wait_for(timeout=LOAD_TIMEOUT_MS)
     wait_for_input_value(page, name)
 
 
+def goto(page, url: str) -> None:
+    """Navigate without waiting for the page's "load" event (its bundle loads slowly under
+    load); the waits that follow are on what the page shows."""
+    page.goto(url, wait_until="commit", timeout=LOAD_TIMEOUT_MS)
+
+
 def open_page(page, url: str, total: int) -> None:
     """Open the app read-only and wait until all ``total`` candidates are shown."""
-    page.goto(url)
+    goto(page, url)
     view_only(page)
     wait_for_count(page, total, total)
 
