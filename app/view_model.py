@@ -175,3 +175,33 @@ def filtered_order(grasps: GraspSet, mask: npt.NDArray[np.bool_]) -> npt.NDArray
 def count_line(shown: int, total: int) -> str:
     """The count line, e.g. "showing 812 of 10,000"."""
     return f"showing {shown:,} of {total:,}"
+
+
+def plan_note(
+    sample_size: int, seed: int, server: tuple[int, int], asked: tuple[int, int] | None, labeler: str | None,
+    labels_joined: bool = True,
+) -> str:
+    """Why the planner ran at this sample size and seed, for the line under Re-plan.
+
+    Args:
+        sample_size, seed: the settings of the shown plan.
+        server: the server's (sample size, seed), ``grasplab serve --sample/--seed``.
+        asked: what this page last asked for with Re-plan (None: never).
+        labeler: who is signed in; a plan that is neither the server's nor asked for here
+            was restored from where they left off (issue 13 §1).
+        labels_joined: the plan carries every labeled candidate of the scene, also those
+            the sample missed (the edge-pair planner).
+    """
+    settings = f"Sample {sample_size:,} · seed {seed}"
+    if (sample_size, seed) == server:
+        why = "the server's settings (`grasplab serve --sample`, `--seed`)"
+    elif asked == (sample_size, seed):
+        why = "your Re-plan"
+    elif labeler is not None:
+        why = f"where {labeler} left off (the server starts at {server[0]:,} · seed {server[1]})"
+    else:
+        why = f"not the server's {server[0]:,} · seed {server[1]}"
+    text = f"{settings}: {why}."
+    if labels_joined:
+        text += " Labeled candidates the sample missed are added to it: every label shows."
+    return text

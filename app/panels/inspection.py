@@ -6,11 +6,11 @@ from dataclasses import dataclass
 
 import viser
 
-from app import intents
+from app import intents, validate
 from app.colormap import UNLABELED, legend_gradient
 from app.config import PlannerBounds
 from app.markup import md_text
-from app.planner_choice import PLANNER_OPTIONS
+from app.planner_choice import PLANNER_OPTIONS, uses_edge_pairs
 from app.state import (
     DENSITY_OPTIONS,
     MAX_TOP_N,
@@ -22,7 +22,7 @@ from app.state import (
     drawn_line,
     range_options,
 )
-from app.view_model import LABEL_FILTERS, Legend, count_line
+from app.view_model import LABEL_FILTERS, Legend, count_line, plan_note
 from app.widgets import Dispatch, on_press, on_submit, on_value, show, show_options
 
 
@@ -55,6 +55,19 @@ class InspectionGui:
     gui_frame_selection: viser.GuiButtonHandle
     gui_planner: viser.GuiDropdownHandle
     gui_picking_order: viser.GuiMarkdownHandle
+    gui_plan_note: viser.GuiMarkdownHandle
+
+
+def typed_settings(sample_size: object, seed: object) -> tuple[int, int] | None:
+    """The (sample size, seed) typed in the Planner boxes, read as the server reads them; None
+    when either is not a whole number."""
+    try:
+        return (
+            int(validate.typed_number(sample_size, -float("inf"), float("inf"), "Sample size")),
+            int(validate.typed_number(seed, -float("inf"), float("inf"), "Seed")),
+        )
+    except validate.Rejected:
+        return None
 
 
 def number_text(value: float) -> str:
@@ -86,6 +99,7 @@ class InspectionPanel:
             gui_ranker = gui.add_dropdown("Ranker", rankers, initial_value=state.ranker)
             gui_replan = gui.add_button("Re-plan", hint="Run the planner again with this sample size and seed")
             gui_progress = gui.add_progress_bar(0.0, visible=False)
+            gui_plan_note = gui.add_markdown("")
             gui_picking_order = gui.add_markdown("")
         with gui.add_folder("Colour"):
             gui_color_by = gui.add_dropdown("Colour by", ("score",), initial_value="score")
@@ -121,10 +135,13 @@ class InspectionPanel:
             gui_sample, gui_seed, gui_ranker, gui_replan, gui_progress, gui_color_by, gui_legend_image,
             gui_legend_text, gui_top_n, gui_range_feature, gui_range, gui_range_lo, gui_range_hi, gui_density,
             gui_labels, gui_hide_prefiltered, gui_count, gui_order, gui_prev, gui_next, gui_key, gui_jump,
-            gui_frame_selection, gui_planner, gui_picking_order,
+            gui_frame_selection, gui_planner, gui_picking_order, gui_plan_note,
         )
+        self._server_settings = (state.sample_size, state.seed)  # the session starts at the server's
+        self._asked: tuple[int, int] | None = None  # what this page last asked for with Re-plan
 
         def replan() -> intents.Intent:
+            self._asked = typed_settings(gui_sample.value, gui_seed.value)
             return intents.Replan(gui_sample.value, gui_seed.value)
 
         on_submit(planner_form, dispatch, replan)
@@ -154,6 +171,9 @@ class InspectionPanel:
         show_options(self.gui.gui_ranker, rankers, state.ranker)
         show(self.gui.gui_planner, state.planner)
         self.gui.gui_picking_order.content = state.picking_order
+        labeler = None if state.labeler is None else md_text(state.labeler)
+        note = plan_note(state.sample_size, state.seed, self._server_settings, self._asked, labeler)
+        self.gui.gui_plan_note.content = note if uses_edge_pairs(state.planner) else ""  # others have no sample
 
     def render_options(self, state: ClientState, range_bounds: tuple[float, float]) -> None:
         """Colour-by and range options of the shown candidates, and the range slider's extent."""
