@@ -163,3 +163,32 @@ def test_sign_in_asks_for_the_token_and_says_wrong_token(page) -> None:
         text_input(page, "Token").fill("s3cret")
         text_input(page, "Token").press("Enter")
         page.get_by_text("labeling as eve").first.wait_for(timeout=LOAD_TIMEOUT_MS)
+
+
+INSPECTOR_HEIGHT_JS = """() => {
+  const folder = [...document.querySelectorAll('div.mantine-Paper-root[data-with-border="true"]')]
+    .find(f => f.firstElementChild && f.firstElementChild.textContent.trim() === 'Inspector');
+  return folder ? folder.getBoundingClientRect().height : null;
+}"""
+
+
+def test_inspector_fits_in_two_screens(page) -> None:
+    """Issue 13 §4: with a candidate selected and its groups closed, the Inspector folder is at
+    most two screens tall at 1280×800 (it was 7–8). The server ranks with the shipped default
+    model, so the inspector carries its largest bar chart (five contributions up, five down)."""
+    with running_server("--scene", SCENE, "--sample", str(SAMPLE), "--max-points", "20000") as (url, _):
+        open_page(page, url, SAMPLE)
+        click(page, "Next")
+        page.wait_for_function(
+            "re => [...document.querySelectorAll('input')].some(i => new RegExp(re).test(i.value))",
+            arg=KEY_RE.pattern + "$", timeout=LOAD_TIMEOUT_MS, polling=250,
+        )
+        notice(page, "Largest contributions (weight × standardised value), 5 up and 5 down")
+        page.locator("summary", has_text="distance").first.wait_for(timeout=LOAD_TIMEOUT_MS)
+        page.get_by_text("Contact pair").first.wait_for(timeout=LOAD_TIMEOUT_MS)
+        viewport = page.viewport_size
+        assert viewport == {"width": 1280, "height": 800}
+        height = page.evaluate(INSPECTOR_HEIGHT_JS)
+        assert height is not None, "no Inspector folder on the page"
+        assert height > 300, f"the Inspector folder is {height:.0f} px: not filled"  # the oracle sees the content
+        assert height <= 2 * viewport["height"], f"the Inspector folder is {height:.0f} px tall"
