@@ -24,14 +24,17 @@ NOT_ATTEMPTS = ("no_candidates", "no_attempt")
 REMOVING = ("success", "wrong_object")
 
 
-def _runs(folder: Path) -> dict[tuple[str, str], list[dict]]:
+def _runs(folder: Path) -> dict[tuple[str, str, str], list[dict]]:
+    """(scene kind, mode, planner) -> the attempts rows of each run's CSV in ``folder``."""
     runs = {}
-    for path in sorted(folder.glob("attempts_*_floating*.csv")):
-        parts = path.stem.split("_")  # attempts_<kind>_<ranker>_floating[_<planner...>]
-        kind = parts[1]
+    for path in sorted(folder.glob("attempts_*.csv")):
+        parts = path.stem.split("_")  # attempts_<kind>_<ranker>_<arm|floating>[_<planner...>]
+        if len(parts) < 4 or parts[3] not in ("arm", "floating"):
+            continue
+        kind, mode = parts[1], parts[3]
         planner = "_".join(parts[4:]) or "edge_pairs"
         with path.open() as f:
-            runs[(kind, planner)] = list(csv.DictReader(f))
+            runs[(kind, mode, planner)] = list(csv.DictReader(f))
     return runs
 
 
@@ -40,22 +43,24 @@ def _pct(k: int, n: int) -> str:
 
 
 def run_table(runs: dict[tuple[str, str], list[dict]]) -> str:
-    lines = ["| scenes | planner | rounds | attempts | success rate | cleared | reasons |", "|---|---|---|---|---|---|---|"]
-    for (kind, planner), rows in sorted(runs.items()):
+    lines = ["| scenes | hands | planner | rounds | attempts | success rate | cleared | reasons |",
+             "|---|---|---|---|---|---|---|---|"]
+    for (kind, mode, planner), rows in sorted(runs.items()):
         attempts = [r for r in rows if r["reason"] not in NOT_ATTEMPTS]
         successes = sum(r["success"] == "True" for r in attempts)
         placed = sum({r["round"]: int(r["objects_total"]) for r in rows}.values())
         removed = sum(r["reason"] in REMOVING for r in attempts)
         reasons = Counter(r["reason"] for r in rows)
-        lines.append(f"| {kind} | {planner} | {len({r['round'] for r in rows})} | {len(attempts)} | "
+        lines.append(f"| {kind} | {mode} | {planner} | {len({r['round'] for r in rows})} | {len(attempts)} | "
                      f"{_pct(successes, len(attempts))} | {_pct(removed, placed)} | "
                      + ", ".join(f"{k} {v}" for k, v in sorted(reasons.items())) + " |")
     return "\n".join(lines)
 
 
 def mode_table(runs: dict[tuple[str, str], list[dict]]) -> str:
-    lines = ["| scenes | mode (GPA's choice) | attempts | success rate | seed 000 real robot |", "|---|---|---|---|---|"]
-    for (kind, planner), rows in sorted(runs.items()):
+    lines = ["| scenes | hands | mode (GPA's choice) | attempts | success rate | seed 000 real robot |",
+             "|---|---|---|---|---|---|"]
+    for (kind, hands, planner), rows in sorted(runs.items()):
         if planner != "gpa":
             continue
         by_mode: dict[str, list[bool]] = defaultdict(list)
@@ -67,18 +72,21 @@ def mode_table(runs: dict[tuple[str, str], list[dict]]) -> str:
         for mode in MODE_PREFIX.values():
             if mode in by_mode:
                 results = by_mode[mode]
-                lines.append(f"| {kind} | {mode} | {len(results)} | {_pct(sum(results), len(results))} | "
+                lines.append(f"| {kind} | {hands} | {mode} | {len(results)} | {_pct(sum(results), len(results))} | "
                              f"{SEED_ANCHORS[mode]} |")
+        every = [r["success"] == "True" for r in rows if r["reason"] not in NOT_ATTEMPTS]
+        anchor = "91.25 %" if kind == "single" else "92.24 % (100 stacks)"
+        lines.append(f"| {kind} | {hands} | **all** | {len(every)} | {_pct(sum(every), len(every))} | {anchor} |")
     return "\n".join(lines)
 
 
 def stack_table(runs: dict[tuple[str, str], list[dict]]) -> str:
-    lines = ["| planner | stacks | objects per stack | stacks by objects left on the table (0, 1, 2, ...) |",
-             "|---|---|---|---|"]
-    for (kind, planner), rows in sorted(runs.items()):
+    lines = ["| hands | planner | stacks | objects per stack | stacks by objects left on the table (0, 1, 2, ...) |"
+             " objects removed |", "|---|---|---|---|---|---|"]
+    for (kind, mode, planner), rows in sorted(runs.items()):
         if kind != "pile":
             continue
-        left = Counter()
+        left: Counter[int] = Counter()
         per_round: dict[str, list[dict]] = defaultdict(list)
         for r in rows:
             per_round[r["round"]].append(r)
@@ -89,7 +97,10 @@ def stack_table(runs: dict[tuple[str, str], list[dict]]) -> str:
         most = max(left) if left else 0
         counts = ", ".join(str(left.get(k, 0)) for k in range(most + 1))
         totals = {int(r[0]["objects_total"]) for r in per_round.values()}
-        lines.append(f"| {planner} | {len(per_round)} | {', '.join(map(str, sorted(totals)))} | {counts} |")
+        placed = sum(int(r[0]["objects_total"]) for r in per_round.values())
+        removed = sum(r["reason"] in REMOVING for rr in per_round.values() for r in rr)
+        lines.append(f"| {mode} | {planner} | {len(per_round)} | {', '.join(map(str, sorted(totals)))} | {counts} | "
+                     f"{_pct(removed, placed)} |")
     return "\n".join(lines)
 
 

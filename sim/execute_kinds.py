@@ -12,8 +12,8 @@ holds only when (1) the approach is within ``seal_angle`` of the face normal, (2
 the face under the cup is flat within ``flatness`` and (3) the whole cup disc lies on
 one object's face: nine rays along the approach through the cup disc (centre and
 eight on the rim) must all hit the target, their mean normal within the angle (the
-lip conforms to the facets of a collision mesh) and their hit depths within the
-flatness.
+lip conforms to the facets of a collision mesh) and their hit points within the
+flatness of their best-fit plane (``flatness_spread``).
 Then a fixed constraint models the vacuum, its force bounded by
 ``vacuum_pressure x cup area``; a constraint loaded to its limit for
 ``break_steps`` steps breaks the seal (the object drops: ``slipped``). No seal is
@@ -75,7 +75,8 @@ class SuctionSimConfig:
     Attributes:
         cup_radius: m (the URDF's cup, GripperSpec.suction_radius).
         seal_angle: largest angle between the approach and the face normal, deg (ours).
-        flatness: largest spread of the ray hit depths over the cup disc, m (ours).
+        flatness: largest spread of the ray hit points about their best-fit plane over the
+            cup disc, m (ours).
         vacuum_pressure: pressure difference the cup holds, Pa (ours: 60 kPa, a common
             ejector's vacuum); the force limit is this times the cup area (18.8 N).
         rim_share: rays on 95 % of the radius (just inside the lip).
@@ -297,7 +298,7 @@ def seal_check(world: World, T_world_grasp: np.ndarray, target_body: int | None,
 
     Rays along the approach through the cup disc (centre + ``SEAL_RAYS_RIM`` on the rim)
     must all hit ``target_body``, with their mean normal within ``seal_angle`` of the
-    approach's reverse and hit depths within ``flatness`` of each other.
+    approach's reverse and hit points within ``flatness`` of their best-fit plane.
     """
     angles = np.linspace(0.0, 2 * np.pi, SEAL_RAYS_RIM, endpoint=False)
     rim = config.rim_share * config.cup_radius
@@ -314,14 +315,26 @@ def seal_check(world: World, T_world_grasp: np.ndarray, target_body: int | None,
     mean_normal = normals.sum(axis=0) / max(float(np.linalg.norm(normals.sum(axis=0))), 1e-12)
     approach = R[:, 2]
     # the cup's lip conforms to the face: the approach is judged against the mean normal under
-    # the disc (a collision mesh's facets tilt from ray to ray); the depth spread checks flatness
+    # the disc (a collision mesh's facets tilt from ray to ray)
     angle = float(np.degrees(np.arccos(np.clip(-(mean_normal @ approach), -1.0, 1.0))))
     if angle > config.seal_angle:
         return f"approach {angle:.0f} deg off the face normal (limit {config.seal_angle:g})"
-    depths = np.array([h[2] for h in hits]) * 2 * RAY_REACH
-    if float(depths.max() - depths.min()) > config.flatness:
-        return f"face not flat under the cup ({1000 * (depths.max() - depths.min()):.1f} mm)"
+    spread = flatness_spread(np.array([h[3] for h in hits]))
+    if spread > config.flatness:
+        return f"face not flat under the cup ({1000 * spread:.1f} mm)"
     return ""
+
+
+def flatness_spread(points: npt.NDArray[np.float64]) -> float:
+    """How far (N, 3) points stray from their best-fit plane: max - min of the signed distances, m.
+
+    A flat face gives 0 at any tilt of the approach (the depth spread along a tilted approach
+    does not: a disc of radius r over a flat face tilted by a reads 2 r tan a).
+    """
+    centred = points - points.mean(axis=0)
+    normal = np.linalg.svd(centred, full_matrices=False)[2][-1]
+    distance = centred @ normal
+    return float(distance.max() - distance.min())
 
 
 def execute_suction(world: World, T_world_grasp: npt.ArrayLike, seed: int = 0, config: ExecuteConfig | None = None,

@@ -194,3 +194,31 @@ def test_eval_runs_each_gpa_grasp_on_its_own_hand() -> None:
     assert len(rows) == 1 and rows[0]["key"].startswith("sc:")
     # the cup lifts the single object of round 0 (the Panda would close on the cup's 2 cm "width")
     assert rows[0]["success"] and rows[0]["reason"] == "success", rows[0]
+
+
+def test_flatness_is_measured_about_the_face_plane_not_along_the_approach() -> None:
+    from sim.execute_kinds import flatness_spread
+
+    angles = np.linspace(0.0, 2 * np.pi, 8, endpoint=False)
+    disc = np.vstack([[0.0, 0.0, 0.0], np.column_stack([0.0095 * np.cos(angles), 0.0095 * np.sin(angles), np.zeros(8)])])
+    turn = Rotation.from_euler("x", 15, degrees=True).as_matrix()
+    assert flatness_spread(disc @ turn.T) < 1e-12  # a flat face at any tilt
+    # the centre 3 mm proud (a bump): by symmetry the fit stays parallel, 1/3 mm up: 2.67 + 0.33 mm
+    bumped = disc.copy()
+    bumped[0, 2] = 0.003
+    assert abs(flatness_spread(bumped @ turn.T) - 0.003) < 1e-9
+
+
+def test_a_flat_face_seals_under_a_tilted_approach_and_a_small_ball_does_not(box_world) -> None:
+    # 10 deg off the top face's normal (within the 20 deg seal angle): the depth spread along the
+    # approach would read 2 x 9.5 mm x tan 10 deg = 3.3 mm, the face itself is flat
+    tilted = top_down_grasp(0.0, 0.0, BOX)
+    tilted[:3, :3] = Rotation.from_euler("x", 10, degrees=True).as_matrix() @ TOP_DOWN
+    assert execute_candidate(box_world, "suction", tilted, 0.02).success
+    scene = dataclasses.replace(box_scene(), objects=(
+        SceneObject(id=1, urdf="pybullet_data:sphere_small.urdf", scale=0.5, T_world_obj=make_transform(t=[0, 0, 0.015])),
+    ))
+    with build_world(scene, source="objects") as world:
+        # a 15 mm ball: its cap under the 9.5 mm rim rises 3.4 mm (r^2 / 2R ~ 3 mm about the best plane)
+        outcome = execute_candidate(world, "suction", top_down_grasp(0.0, 0.0, 0.03), 0.02)
+    assert outcome.reason == "empty" and "face not flat under the cup" in outcome.detail, outcome.detail

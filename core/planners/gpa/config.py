@@ -144,8 +144,10 @@ class SuctionConfig:
         skeleton_step: skeleton points are taken this far apart, m (ours).
         cup_coverage: share of the cup disc that must lie on the mask (§3.3: the AND
             of disc and mask; ours 0.97 for single-pixel noise).
-        max_spread: the irregularity filter: the mean heights above the face of five
-            sectors under the cup may differ by at most this, m (ours; ``suction.sector_spread``).
+        max_spread: the irregularity filter: the surface under the cup's centre and rim may
+            stray from a plane by at most this, m (ours; ``suction.seal_spread``, what the
+            simulated seal checks at 2 mm: five sector means read a dome at half its rim
+            sagitta, and cups the simulator found 2.2 mm off flat passed at 1.1 mm).
         max_tilt: largest angle between the approach and world -z, deg (ours: the
             camera and the arm both work from above).
     """
@@ -172,7 +174,10 @@ class ThreeFingerConfig:
         slice_angle: angular slices of each circle, deg (ours).
         finger_reach: deepest grip below the object's vertex, m (the hand's finger length).
         max_diameter: widest contact circle the open hand fits around, m (the hand's opening).
-        min_contact_height: contacts at least this far above the table, m (fingertip clearance).
+        min_contact_height: contacts at least this far above the table, m: the project hand's
+            fingertips swing down as the fingers close from open to straight, to 15 mm below the
+            contacts (palm 20 mm + links 50 + 40 mm - TCP 95 mm, three_finger_hand.urdf), plus 5 mm
+            clearance (12 mm jammed the tips on the table: the fingers never closed).
         outlier_neighbours: statistical outlier removal neighbours (§3.4 "filtered").
         outlier_std: statistical outlier removal std ratio.
     """
@@ -181,7 +186,7 @@ class ThreeFingerConfig:
     slice_angle: float = 15.0
     finger_reach: float = 0.065
     max_diameter: float = 0.11
-    min_contact_height: float = 0.012
+    min_contact_height: float = 0.020
     outlier_neighbours: int = 16
     outlier_std: float = 2.5
 

@@ -56,6 +56,34 @@ def sector_spread(offsets: npt.NDArray[np.float64], heights: npt.NDArray[np.floa
     return float(max(means) - min(means))
 
 
+SEAL_RIM_SHARE = 0.95  # the simulated seal's rays run at 95 % of the cup radius (sim.execute_kinds)
+SEAL_PATCH = 0.003  # m: points this close to a ray's foot average into its height (sensor noise out)
+
+
+def seal_spread(offsets: npt.NDArray[np.float64], heights: npt.NDArray[np.float64], radius: float) -> float:
+    """The flatness the cup's seal needs, as the simulator checks it, m: the surface's mean height
+    in 9 patches (the centre and 8 on the rim, where ``sim.execute_kinds.seal_check`` casts its
+    rays), and the spread (max - min) of those 9 points about their best-fit plane. A flat face
+    gives 0 at any tilt; a dome, its sagitta at the rim; a sector without points, inf.
+
+    Args:
+        offsets: (N, 2) in-plane offsets from the cup centre, m (points out to radius + SEAL_PATCH).
+        heights: (N,) their heights above the face plane, m.
+        radius: cup radius, m.
+    """
+    angles = np.linspace(0.0, 2.0 * np.pi, 8, endpoint=False)
+    feet = np.vstack([[0.0, 0.0], SEAL_RIM_SHARE * radius * np.column_stack([np.cos(angles), np.sin(angles)])])
+    patches = []
+    for foot in feet:
+        near = np.linalg.norm(offsets - foot, axis=1) <= SEAL_PATCH
+        if not near.any():
+            return float("inf")
+        patches.append([*offsets[near].mean(axis=0), float(heights[near].mean())])
+    centred = np.array(patches) - np.mean(patches, axis=0)
+    distance = centred @ np.linalg.svd(centred, full_matrices=False)[2][-1]
+    return float(distance.max() - distance.min())
+
+
 def object_radius(obj: ObjectSegment) -> float:
     """Largest distance of the object's points from its centroid, m (normalises d_CoG)."""
     return float(np.linalg.norm(obj.points - obj.centroid, axis=1).max())
@@ -121,7 +149,9 @@ def _face_candidates(
         if np.count_nonzero(under) < MIN_POINTS_UNDER_CUP:
             dropped.drop("too few points under the cup", str(key))
             continue
-        spread = sector_spread(all_uv[under] - point_uv, heights[under], config.cup_radius)
+        near = np.linalg.norm(all_uv - point_uv, axis=1) <= config.cup_radius + SEAL_PATCH
+        near &= np.abs(heights) <= 4 * config.max_spread
+        spread = seal_spread(all_uv[near] - point_uv, heights[near], config.cup_radius)
         if spread > config.max_spread:
             dropped.drop("irregular surface under the cup", str(key))
             continue

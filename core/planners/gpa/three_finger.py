@@ -5,9 +5,8 @@ kept. Its vertex (highest point), edges (extent) and centroid reduce the shape t
 2D bounding ellipse of the projected points (``bounding_ellipse``); the ellipse
 gives an upright bounding cylinder. Circles on the cylinder wall every ``ring_spacing`` below the widest point
 (the first one ``ring_spacing`` below it) are cut into ``slice_angle`` slices; the intersections, joined three at a time 120°
-apart, are the candidates. The widest point is the vertex minus the ellipse's mean
-semi-axis (a ball's equator; for an upright cylinder of any height it is a height
-where the wall has its full radius). Quality: the grip depth d_grip, the distance
+apart, are the candidates. The widest point is the mean height of the points farthest from the
+axis (``widest_height``: a ball's equator, the middle of an upright cylinder's wall). Quality: the grip depth d_grip, the distance
 from the vertex to the contacts' mean, deeper is better up to the fingers' reach.
 """
 
@@ -55,6 +54,21 @@ def bounding_ellipse(xy: npt.NDArray[np.float64]) -> tuple[npt.NDArray[np.float6
     return np.array([cx, cy], dtype=np.float64), np.full(2, float(radius)), 0.0
 
 
+WIDEST_SHARE = 0.97  # points this close to the widest radius make the widest band (ours)
+
+
+def widest_height(points: npt.NDArray[np.float64], centre: npt.NDArray[np.float64]) -> float:
+    """Height of the object's widest point, m: the mean height of the points whose distance from the
+    vertical axis through ``centre`` is within ``WIDEST_SHARE`` of the largest.
+
+    A ball's is its equator (the band is the belt around it); an upright box's or cylinder's, the
+    middle of its seen wall; a flat object's, where its outline is. (``vertex - radius``, a ball's
+    equator, put a flat object's below the table: FTF found no ring on most objects.)
+    """
+    radial = np.linalg.norm(points[:, :2] - centre, axis=1)
+    return float(points[radial >= WIDEST_SHARE * radial.max(), 2].mean())
+
+
 def three_finger_candidates(
     obj: ObjectSegment, table_z: float, config: ThreeFingerConfig, dropped: DropLog
 ) -> list[Candidate]:
@@ -68,7 +82,11 @@ def three_finger_candidates(
     if 2.0 * axes.max() > config.max_diameter:
         dropped.drop("wider than the open hand", f"ftf:{obj.id}")
         return []
-    widest_z = max(vertex[2] - float(axes.mean()), table_z)
+    # a ball's equator is vertex - radius (the camera sees more of its upper half, which lifts the
+    # band's mean); a flat object's vertex - radius lies below its lowest ring: then the band's
+    ball_z, band_z = vertex[2] - float(axes.mean()), widest_height(points, centre)
+    lowest_ring = table_z + config.min_contact_height + config.ring_spacing
+    widest_z = max(min(ball_z, band_z) if ball_z >= lowest_ring else band_z, table_z)
     lowest_z = max(table_z + config.min_contact_height, vertex[2] - config.finger_reach)
     top_ring = widest_z - config.ring_spacing  # strictly below the widest point (§3.4)
     if lowest_z > top_ring:

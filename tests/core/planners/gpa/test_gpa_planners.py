@@ -151,7 +151,9 @@ def test_no_segments_and_a_handful_of_points_give_reasons_not_tracebacks() -> No
 
 
 def test_without_segmentation_dbscan_finds_the_two_objects() -> None:
-    scene = render_shapes((BOX, Ball(0.1, 0.05, 0.02)), name="two")
+    # a 25 mm ball (a 20 mm one has no ring below its equator 20 mm above the table, where the
+    # project hand's fingertips clear it: ThreeFingerConfig.min_contact_height)
+    scene = render_shapes((BOX, Ball(0.1, 0.05, 0.025)), name="two")
     result = get_planner("gpa").plan_with_report(replace_segmentation(scene))
     assert result.source == "dbscan"
     assert len(result.objects) == 2
