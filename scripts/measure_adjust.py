@@ -140,7 +140,8 @@ def adjust_rows(kind: str, index: int, pose_noise: tuple[float, float], camera_p
                 grasps = get_planner(planner_name).plan(scene, seed=0)
                 plan_s = time.perf_counter() - started
                 i = top_index(grasps)
-                base = {"kind": kind, "index": index, "scene": scene.name, "planner": planner_name, "plan_s": round(plan_s, 3)}
+                base = {"kind": kind, "index": index, "scene": scene.name, "planner": planner_name, "mode": MODE["robot"],
+                        "plan_s": round(plan_s, 3)}
                 if i is None or not_executable(grasps, i):
                     reason = "no_candidates" if i is None else not_executable(grasps, i)
                     for noisy in noises:
@@ -304,6 +305,44 @@ def teabox_rows(trial: int, camera_px: tuple[int, int]) -> list[dict]:
     return rows
 
 
+RING_POSES = ("lying", "standing", "pile")
+RING_PILE = 5  # rings in a random-bin scene
+
+
+def annulus_rows(pose: str, index: int, camera_px: tuple[int, int]) -> list[dict]:
+    """Seed 003's tape rolls (``sim.annulus``): each planner's top-1 on one ring scene, as planned
+    and after a local adjustment on the hand camera; a marked candidate is not executed."""
+    import tempfile
+
+    from core.planners import get_planner
+    from sim.annulus import AnnulusSceneConfig, generate_annulus_scene
+    from sim.bullet import stdout_to_stderr
+    from sim.hand_camera import HandCameraConfig, adjust_near_field
+    from sim.world import build_world
+
+    rows = []
+    camera = HandCameraConfig(width=camera_px[0], height=camera_px[1])
+    with stdout_to_stderr(), tempfile.TemporaryDirectory() as folder:
+        config = AnnulusSceneConfig(pose=pose, count=RING_PILE if pose == "pile" else 1)
+        scene = generate_annulus_scene(folder, config, seed=SCENE_SEED, index=index)
+        with build_world(scene, scene_dir=folder) as world:
+            for planner_name in PLANNERS:
+                grasps = get_planner(planner_name).plan(scene, seed=0)
+                i = top_index(grasps)
+                base = {"kind": f"ring_{pose}", "index": index, "scene": scene.name, "planner": planner_name}
+                if i is None or not_executable(grasps, i):
+                    reason = "no_candidates" if i is None else not_executable(grasps, i)
+                    rows += [{**base, "variant": v, "success": False, "reason": reason} for v in ("none", "near_local")]
+                    continue
+                T, width = grasps.T_world_grasp[i], float(grasps.width[i])
+                ok, reason = execute(world, T, width)
+                rows.append({**base, "variant": "none", "success": ok, "reason": reason})
+                result, _ = adjust_near_field(world, T, width, "local", camera=camera, seed=index)
+                ok, reason = execute(world, result.T_adjusted, result.width)
+                rows.append({**base, "variant": "near_local", "success": ok, "reason": reason})
+    return rows
+
+
 def spread_rows(kind: str, repeats: int, noise_name: str) -> list[dict]:
     """Per K and fusion: the per-pixel spread across ``repeats`` fused maps and the error against the clean depth."""
     from core.captures import fuse_captures
@@ -359,9 +398,34 @@ def summarize(rows: list[dict], keys: tuple[str, ...]) -> list[dict]:
     return table
 
 
+ROW_KEYS = {"adjust": ("kind", "index", "planner", "noise", "variant", "mode"), "captures": ("kind", "index", "planner", "variant")}
+
+
+def merge_attempts(paths: list[Path], study: str) -> list[dict]:
+    """The rows of several attempts CSVs of one study; a later file's row replaces an earlier
+    one with the same scene, planner and variant (a re-run), keeping the first one's place."""
+    merged: dict[tuple, dict] = {}
+    for path in paths:
+        with path.open() as handle:
+            for row in csv.DictReader(handle):
+                row.setdefault("mode", "floating")
+                row["index"] = int(row["index"])
+                row["success"] = row["success"] == "True"
+                merged[tuple(row.get(k, "") for k in ROW_KEYS[study])] = row
+    return list(merged.values())
+
+
+def markdown_cell(successes: int, attempts: int) -> str:
+    """``p % (s/n) [lo–hi]``: the rate, the counts and the 95 % Wilson interval."""
+    low, high = wilson(successes, attempts)
+    return f"{100 * successes / max(attempts, 1):.0f} % ({successes}/{attempts}) [{100 * low:.0f}–{100 * high:.0f}]"
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("study", choices=("adjust", "captures", "pose", "spread", "teabox"))
+    parser.add_argument("study", choices=("adjust", "captures", "pose", "spread", "teabox", "annulus", "merge"))
+    parser.add_argument("--inputs", default="", help="merge: attempts CSVs, comma-separated (later rows replace earlier)")
+    parser.add_argument("--of", default="adjust", choices=("adjust", "captures"), help="merge: which study's CSVs")
     parser.add_argument("--scenes", type=int, default=20, help="scenes per kind")
     parser.add_argument("--first", type=int, default=0, help="index of the first scene of each kind (to extend a study)")
     parser.add_argument("--mode", choices=("floating", "arm"), default="floating", help="the floating hand or the Panda arm")
@@ -388,6 +452,21 @@ def main() -> int:
     camera = tuple(int(v) for v in args.camera.split("x"))
     rows: list[dict] = []
     started = time.perf_counter()
+    if args.study == "merge":
+        rows = merge_attempts([Path(p) for p in args.inputs.split(",")], args.of)
+        args.out.mkdir(parents=True, exist_ok=True)
+        with (args.out / f"{args.of}{args.tag}_attempts.csv").open("w", newline="") as handle:
+            writer = csv.DictWriter(handle, fieldnames=list(rows[0]))
+            writer.writeheader()
+            writer.writerows(rows)
+        keys = ("mode", "kind", "planner", "noise", "variant") if args.of == "adjust" else ("kind", "planner", "variant")
+        summary = {"study": args.of, "merged_from": args.inputs.split(","), "seed": SCENE_SEED,
+                   "cells": summarize(rows, keys), "overall": summarize(rows, tuple(k for k in keys if k != "kind"))}
+        (args.out / f"{args.of}{args.tag}_summary.json").write_text(json.dumps(summary, indent=1))
+        for cell in summary["cells"] + summary["overall"]:
+            label = " | ".join(str(cell.get(k, "all")) for k in keys)
+            print(f"| {label} | {markdown_cell(cell['successes'], cell['attempts'])} | {cell['reasons']} |")
+        return 0
     if args.study == "spread":
         for kind in kinds:
             rows += spread_rows(kind, args.repeats, args.noise)
@@ -395,6 +474,21 @@ def main() -> int:
         summary = {"study": "spread", "noise": args.noise, "repeats": args.repeats, "seed": SCENE_SEED, "rows": rows}
         (args.out / f"spread_{args.noise}.json").write_text(json.dumps(summary, indent=1))
         print(json.dumps(rows, indent=1))
+        return 0
+    if args.study == "annulus":
+        for pose in (kinds if set(kinds) <= set(RING_POSES) else RING_POSES):
+            for index in range(args.first, args.first + args.scenes):
+                rows += annulus_rows(pose, index, camera)  # type: ignore[arg-type]
+                print(f"ring {pose} {index + 1 - args.first}/{args.scenes} ({time.perf_counter() - started:.0f} s)", file=sys.stderr)
+        args.out.mkdir(parents=True, exist_ok=True)
+        with (args.out / f"annulus{args.tag}_attempts.csv").open("w", newline="") as handle:
+            writer = csv.DictWriter(handle, fieldnames=list(rows[0]))
+            writer.writeheader()
+            writer.writerows(rows)
+        summary = {"study": "annulus", "scenes_per_pose": args.scenes, "seed": SCENE_SEED, "rings_per_pile": RING_PILE,
+                   "hand_camera_px": list(camera), "cells": summarize(rows, ("kind", "planner", "variant"))}
+        (args.out / f"annulus{args.tag}_summary.json").write_text(json.dumps(summary, indent=1))
+        print(json.dumps(summary["cells"], indent=1))
         return 0
     if args.study == "teabox":
         for trial in range(args.scenes):

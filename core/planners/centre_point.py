@@ -18,7 +18,10 @@ n ∝ AB × AC, and the plane n·p + D = 0). Here, for any object:
    the width (the finger opening) is the segment's extent along the narrow axis plus
    ``width_clearance``.
 5. **Marked, not executed** (the seed pushes such objects over and looks again): a plane
-   tilted more than ``max_tilt`` from the table (``standing``), fewer than
+   tilted more than ``max_tilt`` from the table, or a segment whose visible height is more
+   than ``max_aspect`` times its narrow horizontal extent (``standing``: a tape
+   roll on its rim shows the camera a curved rim whose three region points make a plane
+   only ~30° off the table, so the tilt alone misses it), fewer than
    ``min_segment_points`` points or a region with fewer than ``min_region_points``
    (``too_small``), three collinear region points (``no_plane``), or a narrow extent over
    the gripper's opening (``too_wide``). Their prefilter is ``Prefilter.NOT_GRASPABLE``,
@@ -44,7 +47,7 @@ KEY_PREFIX = "centre"
 STATUSES: tuple[str, ...] = ("ok", "standing", "too_small", "no_plane", "too_wide")
 STATUS_MEANINGS: dict[str, str] = {
     "ok": "graspable at its centre",
-    "standing": "the plane through the three points is tilted too far from the table (standing object)",
+    "standing": "the plane through the three points is tilted too far from the table, or the segment is taller than it is wide (standing object)",
     "too_small": "the segment has too few points for four regions",
     "no_plane": "the three region points are (nearly) collinear",
     "too_wide": "the segment's narrow extent is wider than the gripper opens",
@@ -71,6 +74,11 @@ class CentrePointConfig:
         min_region_points: each of the three chosen regions needs this many points.
         max_tilt_deg: a plane tilted more than this from the table marks the object as standing
             (seed 003 §3.3.2 names "lying flat or standing"; 60° is our figure).
+        max_aspect: a segment whose visible height (the spread of its points' z) is more than
+            this times its narrow horizontal extent stands on end (ours: a 5 × 2 cm tape roll
+            on its rim is about 2.3, lying 0.4; a lying box is at most about 1).
+        top_quantile: the height is the spread between the ``1 − q`` and ``q`` quantiles of
+            the points' z (robust to stray points).
         grasp_depth: the origin lies this far below the plane along the approach, m, but no
             lower than ``tip_clearance`` above the table.
         tip_clearance: the origin's least height above the table, m (the Panda's fingertips
@@ -89,6 +97,8 @@ class CentrePointConfig:
     min_segment_points: int = 30
     min_region_points: int = 7
     max_tilt_deg: float = 60.0
+    max_aspect: float = 1.5
+    top_quantile: float = 0.98
     grasp_depth: float = 0.02
     tip_clearance: float = 0.012
     width_quantile: float = 1.0
@@ -103,6 +113,10 @@ class CentrePointConfig:
             value = getattr(self, name)
             if not isinstance(value, int) or value < 1:
                 raise ValueError(f"CentrePointConfig.{name}: expected an integer >= 1, got {value!r}")
+        if not (np.isfinite(self.max_aspect) and self.max_aspect > 0):
+            raise ValueError(f"CentrePointConfig.max_aspect: expected a positive ratio, got {self.max_aspect!r}")
+        if not 0 < self.top_quantile <= 1:
+            raise ValueError(f"CentrePointConfig.top_quantile: expected (0, 1], got {self.top_quantile!r}")
         if not 0 < self.max_tilt_deg <= 90:
             raise ValueError(f"CentrePointConfig.max_tilt_deg: expected (0, 90], got {self.max_tilt_deg!r}")
         if not (np.isfinite(self.width_clearance) and self.width_clearance >= 0):
@@ -198,6 +212,22 @@ def _pose(centre: np.ndarray, normal: np.ndarray, narrow_axis: np.ndarray) -> np
     return T
 
 
+def standing_aspect(points: npt.NDArray[np.float64], top_quantile: float = 0.98) -> float:
+    """A segment's visible height over its narrow horizontal extent (both m).
+
+    The height is the spread of the (N, 3) points' z between the ``1 − top_quantile`` and
+    ``top_quantile`` quantiles (its own, so an object lying on another is not taller for
+    it); the narrow extent is the spread (max − min) of their table-plane offsets along
+    the minor principal axis.
+    """
+    offsets = points[:, :2] - np.median(points[:, :2], axis=0)
+    minor = _principal_axes_xy(offsets)[1]
+    along = offsets @ minor
+    narrow = float(along.max() - along.min())
+    low, high = np.quantile(points[:, 2], [1.0 - top_quantile, top_quantile])
+    return float(high - low) / max(narrow, 1e-6)
+
+
 def centre_grasp(points: npt.NDArray[np.float64], table_z: float, config: CentrePointConfig) -> CentreGrasp:
     """The centre-point grasp of one segment's (N, 3) world points, m."""
     n_points = int(points.shape[0])
@@ -234,7 +264,7 @@ def centre_grasp(points: npt.NDArray[np.float64], table_z: float, config: Centre
     width = 2.0 * float(np.quantile(np.abs(in_plane @ narrow), config.width_quantile)) + config.width_clearance
     depth = min(config.grasp_depth, max(height - config.tip_clearance, 0.0))
     T = _pose(on_plane - depth * normal, normal, narrow)
-    if tilt > config.max_tilt_deg:
+    if tilt > config.max_tilt_deg or standing_aspect(points, config.top_quantile) > config.max_aspect:
         return marked("standing", region_points, region_min, normal, tilt, T, width)
     if width > config.gripper.max_width:
         return marked("too_wide", region_points, region_min, normal, tilt, T, width)

@@ -39,7 +39,9 @@ ROTATION_POWER = 10  # seed 004 §5: (φ / (π/2))^10
 _QUADRANTS = 4
 _TARGET = BOX_NAMES.index("target")
 _SPACE = BOX_NAMES.index("space")
-_COLLISION = [BOX_NAMES.index(name) for name in COLLISION_BOXES]
+_TARGET_BIT = np.uint8(1 << _TARGET)
+_SPACE_BIT = np.uint8(1 << _SPACE)
+_COLLISION_BITS = np.uint8(sum(1 << BOX_NAMES.index(name) for name in COLLISION_BOXES))
 _PAIR_BUDGET = 400_000  # (pose, point) pairs per dense block (bounds memory: ~60 MB)
 
 
@@ -87,19 +89,23 @@ def _near_points(cloud: PreparedCloud, centres: npt.NDArray[np.float64], radius:
     return np.asarray(cloud.tree.query_ball_point(middle, r=radius + spread, return_sorted=True), dtype=np.intp)
 
 
-def _inside_boxes(local: npt.NDArray[np.float64], model: GripperBoxModel) -> npt.NDArray[np.bool_]:
-    """(P, M, 5) bool: each grasp-frame point of (P, M, 3) inside each box (one axis at a time:
-    faster than one broadcast over a trailing (5, 3))."""
-    inside = (local[..., 0:1] >= model.lower[:, 0]) & (local[..., 0:1] <= model.upper[:, 0])
-    for axis in (1, 2):
-        inside &= (local[..., axis : axis + 1] >= model.lower[:, axis]) & (local[..., axis : axis + 1] <= model.upper[:, axis])
+def _inside_bits(local: npt.NDArray[np.float64], model: GripperBoxModel) -> npt.NDArray[np.uint8]:
+    """(P, M) uint8: bit j set where the grasp-frame point of (P, M, 3) ``local`` lies in box j.
+
+    Two binary searches per axis against the boxes' bounds and one table look-up replace
+    the 30 comparisons of a (P, M, 5, 3) broadcast."""
+    inside = None
+    for axis, (bounds, table) in enumerate(model.axis_tables):
+        c = local[..., axis]
+        slot = np.searchsorted(bounds, c, side="left") + np.searchsorted(bounds, c, side="right")
+        inside = table[slot] if inside is None else inside & table[slot]
+    assert inside is not None
     return inside
 
 
 def _lowest_z(model: GripperBoxModel, poses: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
     """(P,) world z of the lowest corner of the collision boxes."""
-    corners = np.concatenate([model.corners(name) for name in COLLISION_BOXES])  # (24, 3)
-    z = np.einsum("pj,cj->pc", poses[:, 2, :3], corners) + poses[:, 2, 3:4]
+    z = poses[:, 2, :3] @ model.collision_corners.T + poses[:, 2, 3:4]  # (P, 24)
     return z.min(axis=1)
 
 
@@ -117,20 +123,26 @@ def _box_sums(cloud: PreparedCloud, model: GripperBoxModel, poses: npt.NDArray[n
         zeros = np.zeros(n_poses)
         return zeros, zeros, np.zeros((n_poses, _QUADRANTS), np.int64), np.zeros((n_poses, 3)), zeros, zeros > 0
     local = np.matmul(cloud.points[index][None] - centres[:, None], R)  # (P, M, 3): R^T (p - t) per point
-    inside = _inside_boxes(local, model)  # (P, M, 5)
-    in_target, in_space = inside[..., _TARGET], inside[..., _SPACE]
+    inside = _inside_bits(local, model)  # (P, M) box bits
+    in_target = (inside & _TARGET_BIT) > 0
+    in_space = (inside & _SPACE_BIT) > 0
     # cos of the angle between G_y (each pose's y axis in the world) and each point's normal.
     cos = R[:, :, 1] @ cloud.normals[index].T  # (P, M)
-    alignment = 1.0 - 4.0 * cos**2 * (1.0 - cos**2)  # 1 - cos²(2θ - π/2) = 1 - sin²(2θ)
-    positive_y, positive_x = local[..., 1] >= 0.0, local[..., 0] >= 0.0
-    quadrants = [in_space & (positive_y == y) & (positive_x == x) for y in (False, True) for x in (False, True)]
+    cos2 = cos * cos
+    alignment = 1.0 - 4.0 * cos2 * (1.0 - cos2)  # 1 - cos²(2θ - π/2) = 1 - sin²(2θ)
+    # Quadrant 2·(y >= 0) + (x >= 0) of each space-box point, counted per pose in one bincount.
+    quadrant = 2 * (local[..., 1] >= 0.0) + (local[..., 0] >= 0.0)
+    pose_of = np.broadcast_to(np.arange(n_poses)[:, None], in_space.shape)
+    quadrant_counts = np.bincount(
+        (_QUADRANTS * pose_of + quadrant)[in_space], minlength=_QUADRANTS * n_poses
+    ).reshape(n_poses, _QUADRANTS)
     return (
-        in_target.sum(axis=1).astype(np.float64),
+        np.count_nonzero(in_target, axis=1).astype(np.float64),
         np.where(in_target, alignment, 0.0).sum(axis=1),
-        np.stack([q.sum(axis=1) for q in quadrants], axis=1),
+        quadrant_counts,
         np.einsum("pmi,pm->pi", local, in_space),
-        np.any(inside[..., _COLLISION], axis=2).sum(axis=1).astype(np.float64),
-        np.any(inside, axis=(1, 2)),
+        np.count_nonzero(inside & _COLLISION_BITS, axis=1).astype(np.float64),
+        np.any(inside, axis=1),
     )
 
 
@@ -158,10 +170,13 @@ def evaluate_poses(
     centres = poses[:, :3, 3]
     R = poses[:, :3, :3]
     chunk = max(1, _PAIR_BUDGET // max(len(cloud), 1))
-    parts = [_box_sums(cloud, model, poses[i : i + chunk]) for i in range(0, poses.shape[0], chunk)]
-    target_count, normals, quadrant_counts, space_sum, collision, contact = (
-        np.concatenate(column) for column in zip(*parts)
-    )
+    if poses.shape[0] <= chunk:  # the usual case: one block, nothing to join
+        target_count, normals, quadrant_counts, space_sum, collision, contact = _box_sums(cloud, model, poses)
+    else:
+        parts = [_box_sums(cloud, model, poses[i : i + chunk]) for i in range(0, poses.shape[0], chunk)]
+        target_count, normals, quadrant_counts, space_sum, collision, contact = (
+            np.concatenate(column) for column in zip(*parts)
+        )
     space_count = quadrant_counts.sum(axis=1).astype(np.float64)
     highest = quadrant_counts.max(axis=1)
     symmetry = np.where(

@@ -16,6 +16,7 @@ forward and G_y between the fingertips, so its G_x is our z, its G_y our y and i
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 import numpy.typing as npt
@@ -59,11 +60,37 @@ class GripperBoxModel:
         """(lower (3,), upper (3,)) of the smallest axis-aligned box around all five boxes, m."""
         return self.lower.min(axis=0), self.upper.max(axis=0)
 
-    @property
+    @cached_property
     def hull_sphere(self) -> tuple[npt.NDArray[np.float64], float]:
         """(centre (3,), radius) of the sphere around the hull, grasp frame, m."""
         lower, upper = self.hull
         return (lower + upper) / 2.0, float(np.linalg.norm(upper - lower) / 2.0)
+
+    @cached_property
+    def collision_corners(self) -> npt.NDArray[np.float64]:
+        """(24, 3) the corners of the collision boxes (``COLLISION_BOXES``), grasp frame, m."""
+        return np.concatenate([self.corners(name) for name in COLLISION_BOXES])
+
+    @cached_property
+    def axis_tables(self) -> tuple[tuple[npt.NDArray[np.float64], npt.NDArray[np.uint8]], ...]:
+        """Per grasp-frame axis: the sorted box bounds b (k,) and a (2k + 1,) uint8 table of box bits.
+
+        A coordinate c falls in slot ``#(b < c) + #(b <= c)``: even slots are the open
+        intervals between bounds, odd ones the bounds themselves, so the closed boxes
+        ``lower <= c <= upper`` stay exact. Bit j of a slot's entry is set when box j
+        (``BOX_NAMES`` order) holds that slot along this axis. Computed once per model.
+        """
+        bits = (1 << np.arange(self.lower.shape[0])).astype(np.uint8)
+        tables = []
+        for axis in range(3):
+            bounds = np.unique(np.concatenate([self.lower[:, axis], self.upper[:, axis]]))
+            ends = np.concatenate([[bounds[0] - 1.0], bounds, [bounds[-1] + 1.0]])
+            samples = np.empty(2 * bounds.size + 1)
+            samples[0::2] = (ends[:-1] + ends[1:]) / 2.0  # inside each open interval
+            samples[1::2] = bounds  # on each bound
+            held = (samples[:, None] >= self.lower[:, axis]) & (samples[:, None] <= self.upper[:, axis])
+            tables.append((bounds, (held * bits).sum(axis=1).astype(np.uint8)))
+        return tuple(tables)
 
     def corners(self, name: str) -> npt.NDArray[np.float64]:
         """(8, 3) corners of a box in the grasp frame, m."""

@@ -25,7 +25,7 @@ from core.grasps import GripperSpec
 from core.planners.adjust.cloud import EmptyCloudError, PreparedCloud, prepare_cloud
 from core.planners.adjust.config import COST_TERMS, DIMENSIONS, AdjustConfig
 from core.planners.adjust.cost import PoseCosts, evaluate_poses
-from core.planners.adjust.gripper_model import COLLISION_BOXES, GripperBoxModel, box_model
+from core.planners.adjust.gripper_model import GripperBoxModel, box_model
 
 STATUSES = ("adjusted", "unchanged", "no_contact", "no_points")
 _IMPROVEMENT = 1e-12  # a step must lower the cost by more than this
@@ -127,8 +127,7 @@ def start_poses(T_intended: npt.ArrayLike, config: AdjustConfig) -> npt.NDArray[
 
 def lift_above_table(poses: npt.NDArray[np.float64], model: GripperBoxModel, floor_z: float) -> npt.NDArray[np.float64]:
     """(P, 4, 4) each pose raised along world z just enough for its collision boxes to clear ``floor_z``."""
-    corners = np.concatenate([model.corners(name) for name in COLLISION_BOXES])
-    lowest = (np.einsum("pj,cj->pc", poses[:, 2, :3], corners) + poses[:, 2, 3:4]).min(axis=1)
+    lowest = (poses[:, 2, :3] @ model.collision_corners.T + poses[:, 2, 3:4]).min(axis=1)
     lifted = poses.copy()
     lifted[:, 2, 3] += np.maximum(floor_z - lowest, 0.0) + 1e-9 * (lowest < floor_z)
     return lifted

@@ -176,6 +176,19 @@ def test_vectorised_cost_equals_the_naive_loop():
         assert fast.total[i] == pytest.approx(total) if np.isfinite(total) else fast.total[i] == np.inf
 
 
+def test_points_on_a_box_face_count_as_inside_like_the_naive_loop():
+    # Every corner of every box, exactly on its bounds and a hair outside: the interval
+    # tables of the vectorised cost must treat the closed boxes as the per-point loop does.
+    corners = np.concatenate([MODEL.corners(name) for name in ("palm", "finger_neg", "finger_pos", "space", "target")])
+    outward = np.sign(corners - corners.mean(axis=0)) * 1e-9
+    points = np.concatenate([corners, corners + outward, (MODEL.lower + MODEL.upper) / 2.0])
+    cloud = cloud_of(points)
+    fast = evaluate_poses(cloud, MODEL, np.eye(4)[None], np.eye(4), CONFIG)
+    terms, _ = reference_terms(cloud.points, cloud.normals, -1.0, MODEL, np.eye(4), np.eye(4), CONFIG)
+    assert np.allclose(fast.terms[0], terms, rtol=1e-12, atol=0.0)
+    assert fast.terms[0][COST_TERMS.index("collision_count")] > 0
+
+
 # --------------------------------------------------------------------------- the search
 
 

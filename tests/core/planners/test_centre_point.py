@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -16,6 +17,7 @@ from core.planners.centre_point import (
     centre_grasp,
     plane_normal,
     plane_offset,
+    standing_aspect,
     status_of,
 )
 from core.scene import Scene
@@ -74,6 +76,23 @@ def test_standing_small_and_degenerate_segments_are_marked():
     assert centre_grasp(line, 0.0, CONFIG).status in ("too_small", "no_plane")
     wide = plate(0.0, size=(0.2, 0.12))
     assert centre_grasp(wide, 0.0, CONFIG).status == "too_wide"
+
+
+def test_a_segment_taller_than_it_is_wide_is_standing_even_with_a_level_top():
+    # A 5 cm tall column with a 2 x 5 cm top (a tape roll on its rim, seen as its bounding
+    # slab): the top's plane is level, but the top stands 2.5 times its narrow extent high.
+    top = plate(0.0, size=(0.05, 0.02), centre=(0.5, 0.0, 0.05))
+    side = plate(90.0, size=(0.05, 0.05), centre=(0.5, 0.01, 0.025))  # the face towards +y
+    column = np.concatenate([top, side])
+    assert standing_aspect(column, 1.0) == pytest.approx(0.05 / 0.02, rel=1e-6)
+    assert centre_grasp(column, 0.0, CONFIG).status == "standing"
+    assert centre_grasp(column, 0.0, replace(CONFIG, max_tilt_deg=90.0)).status == "standing"  # the aspect alone
+    # The same box lying (2 cm high), and lying on something 10 cm up: 1.0 either way.
+    for lift in (0.0, 0.1):
+        box = np.concatenate([plate(0.0, size=(0.05, 0.02), centre=(0.5, 0.0, 0.02 + lift)),
+                              plate(90.0, size=(0.05, 0.02), centre=(0.5, 0.01, 0.01 + lift))])
+        assert standing_aspect(box, 1.0) == pytest.approx(1.0, rel=1e-6)
+        assert centre_grasp(box, 0.0, CONFIG).status == "ok"
 
 
 def two_boxes(segmented: bool = True) -> Scene:
