@@ -182,7 +182,7 @@ def adjust_rows(kind: str, index: int, pose_noise: tuple[float, float], camera_p
     return rows
 
 
-def capture_rows(kind: str, index: int, count: int, noise_name: str = "seed003") -> list[dict]:
+def capture_rows(kind: str, index: int, count: int, noise_name: str = "seed003", fusions: tuple[str, ...] = FUSIONS) -> list[dict]:
     from core.captures import fuse_captures
     from core.planners import get_planner
     from sim.bullet import stdout_to_stderr
@@ -194,7 +194,7 @@ def capture_rows(kind: str, index: int, count: int, noise_name: str = "seed003")
     with stdout_to_stderr():
         scene = generate_scene(SceneGenConfig(kind=kind), seed=SCENE_SEED, index=index)
         captures = render_captures(scene, count, capture_noise(noise_name), seed=index)
-        depths = {"K1": captures[0], **{f"K{count}_{fusion}": fuse_captures(captures, fusion) for fusion in FUSIONS}}
+        depths = {"K1": captures[0], **{f"K{count}_{fusion}": fuse_captures(captures, fusion) for fusion in fusions}}
         with build_world(scene) as world:
             for planner_name in PLANNERS:
                 for variant, depth in depths.items():
@@ -437,6 +437,7 @@ def main() -> int:
     parser.add_argument("--pose-noise", default="0.005,5", help="RMS metres,degrees of the execution noise")
     parser.add_argument("--captures", type=int, default=10)
     parser.add_argument("--noise", default="seed003", help="captures/spread: seed003 (±5 mm) or shipped")
+    parser.add_argument("--fusions", default=",".join(FUSIONS), help="captures: the fusions to run beside K = 1")
     parser.add_argument("--repeats", type=int, default=8, help="spread: independent sets of captures per K")
     parser.add_argument("--camera", default="320x240", help="hand camera WxH (the seed's is 640x480)")
     parser.add_argument("--out", type=Path, default=Path("docs/eval/issue15"))
@@ -523,7 +524,7 @@ def main() -> int:
             if args.study == "adjust":
                 rows += adjust_rows(kind, index, (position, angle), camera, planners, variants, noises)  # type: ignore[arg-type]
             else:
-                rows += capture_rows(kind, index, args.captures, args.noise)
+                rows += capture_rows(kind, index, args.captures, args.noise, tuple(args.fusions.split(",")))
             print(f"{kind} {index + 1 - args.first}/{args.scenes} ({time.perf_counter() - started:.0f} s)", file=sys.stderr)
     args.out.mkdir(parents=True, exist_ok=True)
     with (args.out / f"{args.study}{args.tag}_attempts.csv").open("w", newline="") as handle:
