@@ -1,6 +1,6 @@
 """Labels are never hidden by a sample (issue 13 §1): label at sample 1,000, restart the server
 at 10,000, and every label is shown and counted; signing in again restores the sample size,
-seed, colour-by, density and filters with the key. A real in-process server, a raw websocket
+seed, ranker, colour-by, density and filters with the key. A real in-process server, a raw websocket
 client, a real SQLite store."""
 
 from __future__ import annotations
@@ -8,6 +8,7 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
+from app.commands.serve import served_models
 from app.config import PlannerDefaults, ServeConfig
 from app.scene_view import ViewStyle
 from app.server import GraspLabApp
@@ -43,9 +44,10 @@ def idle(session) -> bool:
 
 
 def serve(db: Path) -> GraspLabApp:
+    """The server ranks with the shipped default model, so the heuristic is a ranker to resume."""
     return GraspLabApp(ServeConfig(
         scene=SCENE, port=free_port(), db=db, style=ViewStyle(max_points=3000),
-        planner=PlannerDefaults(sample_size=SERVER_SAMPLE),
+        planner=PlannerDefaults(sample_size=SERVER_SAMPLE), models=served_models(()),
     ))
 
 
@@ -69,6 +71,9 @@ def test_labels_at_a_small_sample_survive_a_restart_at_a_large_one(tmp_path: Pat
                 await client.update("Your name", "ada")
                 await client.update("Start labeling", True)
                 await client.wait_until(lambda: session.state.labeler == "ada" and idle(session))
+                assert session.state.ranker != "heuristic"  # the default model
+                await client.update("Ranker", "heuristic")
+                await client.wait_until(lambda: idle(session) and session.state.ranker == "heuristic")
                 await client.update("Sample size", "1,000")
                 await client.update("Seed", "3")
                 await client.update("Re-plan", True)
@@ -104,7 +109,7 @@ def test_labels_at_a_small_sample_survive_a_restart_at_a_large_one(tmp_path: Pat
                 await client.wait_until(lambda: session.state.grasps is not None and idle(session))
                 state = session.state
                 # Before anyone signs in: the server's sample, and still every label shown and counted.
-                assert state.sample_size == SERVER_SAMPLE
+                assert state.sample_size == SERVER_SAMPLE and state.ranker != "heuristic"
                 shown_keys = set(state.grasps.keys.tolist())
                 assert set(labeled) <= shown_keys
                 assert int((state.labels >= 0).sum()) == N_LABELS
@@ -113,7 +118,7 @@ def test_labels_at_a_small_sample_survive_a_restart_at_a_large_one(tmp_path: Pat
                 await client.update("Your name", "ada")
                 await client.update("Start labeling", True)
                 await client.wait_until(lambda: state.labeler == "ada" and idle(session) and state.selected is not None)
-                assert (state.sample_size, state.seed) == (LABELING_SAMPLE, 3)
+                assert (state.sample_size, state.seed, state.ranker) == (LABELING_SAMPLE, 3, "heuristic")
                 assert (state.color_by, state.density, state.filters.top_n) == ("label", "all", 300)
                 assert int((state.labels >= 0).sum()) == N_LABELS
                 assert str(state.grasps.keys[state.selected]) == left_at[0]
