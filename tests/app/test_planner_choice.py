@@ -70,15 +70,16 @@ def test_drawable_repeats_the_last_contact_in_empty_slots() -> None:
 def test_the_cup_runs_in_sim_from_the_browser_services(services) -> None:
     from sim.hands import SUCTION_ROBOT_URDF
 
-    grasps = services.plan("packed_001", 1000, 0, planner="suction")
+    # packed_000: SC finds cups there (none on packed_001 since its flatness filter measures the seal)
+    grasps = services.plan("packed_000", 1000, 0, planner="suction")
     best = int(np.argmax(np.where(grasps.prefilter == 0, grasps.scores, -np.inf)))
-    outcome = services.simulate("packed_001", grasps.T_world_grasp[best], float(grasps.width[best]), "floating",
+    outcome = services.simulate("packed_000", grasps.T_world_grasp[best], float(grasps.width[best]), "floating",
                                 "suction")
     assert outcome.trace is not None and outcome.trace.robot_urdf == SUCTION_ROBOT_URDF
     assert outcome.reason in ("success", "empty", "slipped", "collision", "wrong_object"), outcome.reason
     from sim.hands import ARM_SUCTION_ROBOT_URDF
 
-    on_arm = services.simulate("packed_001", grasps.T_world_grasp[best], 0.02, "arm", "suction")
+    on_arm = services.simulate("packed_000", grasps.T_world_grasp[best], 0.02, "arm", "suction")
     assert on_arm.mode == "arm" and on_arm.trace is not None and on_arm.trace.robot_urdf == ARM_SUCTION_ROBOT_URDF
 
 

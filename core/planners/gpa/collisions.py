@@ -1,7 +1,8 @@
 """Collision validation of GPA candidates (seed 000 §3: "simple collision detection").
 
-Each candidate's gripper is a few boxes in the grasp frame (the cup and its stem; each
-finger's path down to its contact); a candidate collides when more than
+Each candidate's gripper is a few volumes in the grasp frame (the cup and its stem; each
+two-finger finger's path down to its contact; the three-finger hand's open fingers as they
+come down); a candidate collides when more than
 ``CollisionConfig.max_points`` of the scene's non-table points fall inside them.
 The own object counts too, beyond a margin from the contact (a finger meeting a lip
 above its contact is as bad as meeting a neighbour).
@@ -20,6 +21,11 @@ CLOSING_CLEARANCE = 0.01  # m: the sim opens each finger this far beyond its con
 THREE_FINGER_THICKNESS = 0.016  # m, the project hand's finger (sim/assets/three_finger_hand.urdf)
 THREE_FINGER_WIDTH = 0.016  # m
 CUP_STEM_RADIUS = 0.012  # m, the cup's flange (sim/assets/suction_cup.urdf)
+# The three-finger hand's open finger (three_finger_hand.urdf, FINGER_OPEN -0.35 rad): (distance from
+# the approach axis, height along the approach from the contacts) of its palm joint and its tip, m.
+_OPEN = -0.35
+OPEN_BASE = (0.035, 0.020 - 0.095)
+OPEN_TIP = (0.035 - 0.09 * np.sin(_OPEN), 0.020 + 0.09 * np.cos(_OPEN) - 0.095)
 
 
 def _inside_box(local: npt.NDArray[np.float64], lo: npt.ArrayLike, hi: npt.ArrayLike) -> int:
@@ -43,21 +49,7 @@ def colliding_points(
         radial = np.hypot(local[:, 0], local[:, 1])
         return int(np.count_nonzero((radial <= r) & (local[:, 2] <= -config.surface_clearance) & (local[:, 2] >= -back)))
     if candidate.mode == "three_finger":
-        total = 0
-        centre = T[:3, 3]
-        for contact in candidate.contacts:
-            radial = contact - centre
-            radial[2] = 0.0
-            radial /= max(np.linalg.norm(radial), 1e-9)
-            frame = np.eye(4)
-            frame[:3, 0], frame[:3, 2] = radial, T[:3, 2]
-            frame[:3, 1] = np.cross(frame[:3, 2], frame[:3, 0])
-            frame[:3, 3] = contact
-            local = _local(points, frame)
-            half = THREE_FINGER_WIDTH / 2 + m
-            total += _inside_box(local, [m, -half, -back], [m + THREE_FINGER_THICKNESS + CLOSING_CLEARANCE,
-                                                            half, 0.005])
-        return total
+        return _open_fingers_points(_local(points, T), m, back)
     local = _local(points, T)
     half_x = two_finger.finger_width / 2 + m
     reach = m + two_finger.finger_thickness + CLOSING_CLEARANCE
@@ -65,6 +57,30 @@ def colliding_points(
     below = 0.005  # m: the pad reaches a little below the grasp centre
     return (_inside_box(local, [-half_x, w + m, -back], [half_x, w + reach, below])
             + _inside_box(local, [-half_x, -w - reach, -back], [half_x, -w - m, below]))
+
+
+def _open_fingers_points(local: npt.NDArray[np.float64], m: float, back: float) -> int:
+    """Points (grasp frame, +z the approach) the project hand's open fingers sweep on the way down.
+
+    The hand opens to one spread whatever the object (``sim.hands.FINGER_OPEN``): finger k stands
+    at 120k deg about the approach (grasp x points at the first contact, as finger 0), its centre
+    line from the palm joint (35 mm out, 75 mm above the contacts) to the tip (66 mm out, 9.6 mm
+    below them). Moving straight down, it sweeps at each height everything between its centre
+    line there (less half its thickness) and its tip's outer face.
+    """
+    z = local[:, 2]
+    total = 0
+    for k in range(3):
+        angle = np.radians(120.0 * k)
+        radial = local[:, 0] * np.cos(angle) + local[:, 1] * np.sin(angle)
+        tangential = -local[:, 0] * np.sin(angle) + local[:, 1] * np.cos(angle)
+        height = np.clip(z, OPEN_BASE[1], OPEN_TIP[1])
+        line = OPEN_BASE[0] + (height - OPEN_BASE[1]) * (OPEN_TIP[0] - OPEN_BASE[0]) / (OPEN_TIP[1] - OPEN_BASE[1])
+        half = THREE_FINGER_THICKNESS / 2 + m
+        inside = ((z >= -back) & (z <= OPEN_TIP[1] + m) & (np.abs(tangential) <= THREE_FINGER_WIDTH / 2 + m)
+                  & (radial >= line - half) & (radial <= OPEN_TIP[0] + half))
+        total += int(np.count_nonzero(inside))
+    return total
 
 
 def mark_collisions(

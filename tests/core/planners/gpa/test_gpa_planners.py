@@ -214,3 +214,20 @@ def test_gpa_runs_on_every_shipped_scene_deterministically() -> None:
         if name.startswith("pile"):  # open3d's RANSAC once gave other planes from run to run here
             again = planner.plan(scene)
             assert list(again.keys) == list(result.grasps.keys), name
+
+
+def test_three_fingers_collide_where_the_open_fingers_come_down_on_a_neighbour() -> None:
+    # the project hand opens to one spread (tips 66 mm out): a box 45 mm from a 25 mm ball's axis is
+    # under a finger that points at it, one 105 mm away is under none
+    def ball_rows(shapes):
+        grasps = get_planner("three_finger").plan(render_shapes(shapes, name="ball_and_box"))
+        return {str(k): int(p) for k, p in zip(grasps.keys, grasps.prefilter) if str(k).startswith("ftf:1:")}
+
+    alone = ball_rows((BALL,))
+    near = ball_rows((BALL, Cuboid(0.06, 0.0, (0.03, 0.03, 0.04))))
+    far = ball_rows((BALL, Cuboid(0.12, 0.0, (0.03, 0.03, 0.04))))
+    assert alone and set(alone.values()) == {int(Prefilter.OK)}
+    assert set(far.values()) == {int(Prefilter.OK)}
+    pointing = [k for k in near if k.endswith(":0")]  # finger 0 at 0 deg: straight at the box (+x)
+    assert pointing and all(near[k] == Prefilter.COLLIDING for k in pointing)
+    assert 0 < sum(p == Prefilter.COLLIDING for p in near.values()) < len(near)
