@@ -27,8 +27,8 @@ wait (mouse down → message sent) is printed on its own for the canvas click. A
 driven from Python starts just before the call. Both ends carry the driver's relay delay
 (an upper bound); the server's own send time (``timestampSec``, same clock) is printed too.
 
-The canvas click is aimed: the camera is moved close behind a candidate's glyph palm,
-the palm is projected with the client's camera (position, orientation, vertical fov,
+The canvas click is aimed: the camera is moved close behind a candidate's glyph finger,
+the finger's centre is projected with the client's camera (position, orientation, vertical fov,
 image size) to a pixel of the canvas, and a real mouse click is sent there. The hits
 (the app selected that candidate) are counted.
 
@@ -67,6 +67,7 @@ from app.candidates_view import (
     add_candidates,
     glyph_mesh,
     instance_scales,
+    linear_colors,
 )
 from app.scene_view import ViewStyle
 from app.server import GraspLabApp, PlannerDefaults, ServeConfig
@@ -92,7 +93,7 @@ CLICK_DISTANCE = 0.08  # m, camera distance behind the aimed glyph's origin
 CLICK_TILT = 0.35  # sideways tilt of the view direction (avoids looking straight along up)
 CLICK_TARGETS = 2  # aimed clicks (the best candidates by score that no other glyph hides)
 CLICK_SEARCH = 50  # candidates searched for such targets
-BOX_VERTICES = 8  # trimesh.creation.box: the glyph mesh is 4 such boxes, concatenated
+BOX_VERTICES = 8  # trimesh.creation.box: the glyph mesh is such boxes, concatenated
 VIEW_ONLY = "View only"  # the sign-in modal's button that skips labeling
 SIGN_IN_WAIT_MS = 20_000  # ms to wait for the sign-in modal (drawing delays it by seconds)
 CLICK_BUDGET_S = 45.0  # s, no new aimed click after this (SwiftShader frames take seconds)
@@ -166,23 +167,26 @@ def project(camera: object, point_world: npt.NDArray[np.float64]) -> tuple[float
 
 
 def first_glyph_hit(
-    grasps: object, origin: npt.NDArray[np.float64], direction: npt.NDArray[np.float64]
+    grasps: object, origin: npt.NDArray[np.float64], direction: npt.NDArray[np.float64],
+    drawn: npt.NDArray[np.bool_] | None = None,
 ) -> int | None:
     """The oracle of a click: the index of the glyph a ray hits first (slab test), or None.
 
-    Every glyph is the app's own mesh (``glyph_mesh``: four boxes of 8 vertices each in a
+    Every glyph is the app's own mesh (``glyph_mesh``: boxes of 8 vertices each in a
     unit-width frame), placed like viser places an instance: ``position + R (scale * v)``
-    with the app's per-instance scales (y = width).
+    with the app's per-instance scales (y = width; a glyph not drawn has scale 0).
 
     Args:
         grasps: the shown GraspSet.
         origin: (3,) m, the camera position.
         direction: (3,) the ray direction through the clicked pixel.
+        drawn: (N,) bool, the glyphs drawn (None: all).
     """
     vertices, _ = glyph_mesh()
     boxes = vertices.reshape(-1, BOX_VERTICES, 3)
     lo, hi = boxes.min(axis=1), boxes.max(axis=1)  # (B, 3) each, in the unit-width frame
-    scales = instance_scales(grasps, np.ones(len(grasps), dtype=bool)).astype(np.float64)  # (N, 3)
+    visible = np.ones(len(grasps), dtype=bool) if drawn is None else np.asarray(drawn, dtype=bool)
+    scales = instance_scales(grasps, np.ones(len(grasps), dtype=bool)).astype(np.float64)  # (N, 3); hidden: masked below
     R = grasps.T_world_grasp[:, :3, :3]  # (N, 3, 3)
     t = grasps.T_world_grasp[:, :3, 3]  # (N, 3)
     o_local = np.einsum("nji,nj->ni", R, origin - t) / scales  # (N, 3)
@@ -192,7 +196,7 @@ def first_glyph_hit(
         t_hi = (hi[None] - o_local[:, None]) / d_local[:, None]
     t_near = np.nanmax(np.minimum(t_lo, t_hi), axis=2)  # (N, B)
     t_far = np.nanmin(np.maximum(t_lo, t_hi), axis=2)
-    hit = (t_near <= t_far) & (t_far > 0)
+    hit = (t_near <= t_far) & (t_far > 0) & visible[:, None]
     if not hit.any():
         return None
     distance = np.where(hit, np.maximum(t_near, 0.0), np.inf).min(axis=1)
@@ -283,11 +287,14 @@ class Bench:
             return candidate_colors(grasps, controller.state.labels, option, self.app.services.units)[0]
 
         def next_option() -> str:
-            """The next option whose colours differ from those shown (equal ones send nothing)."""
+            """The next option whose colours differ from those shown (equal ones send nothing).
+
+            The node holds the colours linearised (``linear_colors``), so they are compared so.
+            """
             shown = np.asarray(controller.candidates.glyphs.batched_colors)
             while True:
                 option = next(cycle)
-                if option != controller.state.color_by and not np.array_equal(colours(option), shown):
+                if option != controller.state.color_by and not np.array_equal(linear_colors(colours(option)), shown):
                     return option
 
         for _ in range(reps):
@@ -379,11 +386,11 @@ class Bench:
             )
 
     def select_canvas(self, targets: int) -> None:
-        """Real mouse clicks on glyph palms projected with the client's camera."""
+        """Real mouse clicks on a glyph finger's centre, projected with the client's camera."""
         controller = self.controller
         grasps = controller.state.grasps
         style = GlyphStyle()
-        palm_local = np.array([0.0, 0.0, -(style.finger_length + style.palm_height / 2.0), 1.0])
+        drawn = self.session._drawn  # the glyphs drawn (the density control); the others have scale 0
         box = self.page.evaluate(CANVAS_BOX_JS)  # the viewer's canvas (the largest one)
         deadline = time.perf_counter() + CLICK_BUDGET_S
         clicked = carrying(True, type="SceneNodeClickMessage")
@@ -391,26 +398,28 @@ class Bench:
                              "selected the first glyph on the ray (oracle)": 0}
         counts = list(self.click_counts)
         def aim(index: int) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
-            """(camera position, palm centre) for a view close behind the glyph's palm."""
+            """(camera position, finger centre) for a view close behind the glyph's first finger
+            (the glyphs have no palm since issue 13 §3; a finger is the largest part)."""
             T = grasps.T_world_grasp[index]
-            palm = (T @ palm_local)[:3]
+            y = -(0.5 + style.finger_frac / 2.0) * float(grasps.width[index])
+            target = (T @ np.array([0.0, y, -style.finger_length / 2.0, 1.0]))[:3]
             view = T[:3, 2] + CLICK_TILT * T[:3, 0]
-            return palm - CLICK_DISTANCE * view / np.linalg.norm(view), palm
+            return target - CLICK_DISTANCE * view / np.linalg.norm(view), target
 
-        # The best candidates whose palm is not hidden behind an overlapping glyph.
+        # The best candidates whose target is not hidden behind an overlapping glyph.
         aimed = [i for i in grasps.order()[:CLICK_SEARCH].tolist()
-                 if first_glyph_hit(grasps, aim(i)[0], aim(i)[1] - aim(i)[0]) == i][:targets]
+                 if first_glyph_hit(grasps, aim(i)[0], aim(i)[1] - aim(i)[0], drawn) == i][:targets]
         for index in aimed:
             if time.perf_counter() > deadline:
                 break
-            position, palm = aim(index)
+            position, target = aim(index)
             self.client.camera.position = position
-            self.client.camera.look_at = palm
+            self.client.camera.look_at = target
             self.client.flush()
             # three.js updates the camera's matrices when it draws, and the raycast uses them:
             # wait for one drawn frame (seconds to a minute close up under SwiftShader).
             self.page.evaluate(ANIMATION_FRAME_JS)
-            pixel = project(self.client.camera, palm)
+            pixel = project(self.client.camera, target)
             if pixel is None:
                 continue
             x = box["x"] + pixel[0] * box["width"] / self.client.camera.image_width
@@ -431,7 +440,7 @@ class Bench:
             if selected == index:
                 self.click_counts[counts[2]] += 1
             origin = np.asarray(self.client.camera.position, dtype=np.float64)
-            if selected is not None and selected == first_glyph_hit(grasps, origin, palm - origin):
+            if selected is not None and selected == first_glyph_hit(grasps, origin, target - origin, drawn):
                 self.click_counts[counts[3]] += 1
         self.look_away()
 
