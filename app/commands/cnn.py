@@ -86,7 +86,7 @@ def stats(data: Positional[Annotated[Path, arg(metavar="DATA")]]) -> int:
 def train(
     data: Positional[Annotated[Path, arg(metavar="DATA")]],
     out: Path = Path(_DEFAULT_MODEL),
-    head: Literal["grid", "direct"] = "grid",
+    head: Literal["grid", "direct", "dense"] = "grid",
     epochs: int = 60,
     batch_size: int = 16,
     learning_rate: float = 2e-3,
@@ -103,7 +103,7 @@ def train(
     Args:
         data: the Cornell folder (``cnn generate`` or the real Cornell set).
         out: the model file to write.
-        head: grid (one rectangle per cell with a graspability) or direct (the seed's one rectangle).
+        head: grid (one rectangle per cell with a graspability), direct (the seed's one rectangle) or dense (per-pixel maps, GG-CNN).
         epochs: passes over the training split.
         batch_size: images per step.
         learning_rate: Adam's initial rate (cosine decay).

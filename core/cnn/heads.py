@@ -8,7 +8,11 @@ Both heads predict the seed's five parameters as six numbers, the angle as
 - ``grid`` (MultiGrasp, Redmon & Angelova §4.2): a G × G grid over the input, each
   cell a graspability logit and one rectangle whose centre lies in the cell:
   ``(logit, ox, oy, sin 2θ, cos 2θ, h/S, w/S)`` with the centre at
-  ``((gx + sigmoid(ox)) · S/G, (gy + sigmoid(oy)) · S/G)``.
+  ``((gx + sigmoid(ox)) · S/G, (gy + sigmoid(oy)) · S/G)``;
+- ``dense`` (GG-CNN, Morrison et al. 2018; GR-ConvNet, Kumra et al. 2020): per-pixel maps
+  at S/4 × S/4: a quality logit, sin 2θ, cos 2θ, h/S and w/S at every map pixel, the
+  rectangle centred on that pixel. Trained on each positive's centre third (GG-CNN's
+  "graspable" region); decoded as the quality map's local maxima.
 
 S is the input side in pixels.
 """
@@ -20,9 +24,13 @@ import numpy.typing as npt
 
 from core.cnn.rectangles import Rectangles
 
-HEADS = ("direct", "grid")
+HEADS = ("direct", "grid", "dense")
 DIRECT_OUTPUTS = 6
 GRID_OUTPUTS = 7
+DENSE_OUTPUTS = 5
+DENSE_STRIDE = 4  # input px per map pixel
+DENSE_CENTRE_FRACTION = 1 / 3  # of a positive's width and height marked graspable (GG-CNN)
+DENSE_PEAKS = 64  # local maxima kept per image (as many as the grid head's 8 x 8 cells)
 
 
 def encode_params(rects: Rectangles, size: int) -> npt.NDArray[np.float32]:
@@ -73,3 +81,49 @@ def decode_grid(output: npt.ArrayLike, size: int) -> tuple[Rectangles, npt.NDArr
         np.abs(out[5].ravel()) * size,
     )
     return rects, sig[0].ravel()
+
+
+def dense_targets(rects: Rectangles, size: int) -> tuple[npt.NDArray[np.float32], npt.NDArray[np.float32]]:
+    """(M, M) graspable mask and (4, M, M) ``(sin 2θ, cos 2θ, h/S, w/S)`` maps of input-px positives.
+
+    M = S / ``DENSE_STRIDE``; each positive marks its centre third (``DENSE_CENTRE_FRACTION`` of
+    its width and height); where two overlap the later one wins.
+    """
+    import cv2
+
+    m = size // DENSE_STRIDE
+    mask = np.zeros((m, m), dtype=np.float32)
+    maps = np.zeros((4, m, m), dtype=np.float32)
+    if not len(rects):
+        return mask, maps
+    shrunk = Rectangles(rects.centre / DENSE_STRIDE, rects.angle, np.maximum(rects.width * DENSE_CENTRE_FRACTION / DENSE_STRIDE, 1.0),
+                        np.maximum(rects.height * DENSE_CENTRE_FRACTION / DENSE_STRIDE, 1.0))
+    params = encode_params(rects, size)[:, 2:]  # (N, 4) sin, cos, h/S, w/S
+    for quad, values in zip(shrunk.corners(), params):
+        region = np.zeros((m, m), dtype=np.uint8)
+        cv2.fillConvexPoly(region, np.rint(quad - 0.5).astype(np.int32), 1)
+        inside = region.astype(bool)
+        mask[inside] = 1.0
+        maps[:, inside] = values[:, None]
+    return mask, maps
+
+
+def decode_dense(output: npt.ArrayLike, size: int, peaks: int = DENSE_PEAKS) -> tuple[Rectangles, npt.NDArray[np.float64]]:
+    """The rectangles at a dense output's (5, M, M) quality peaks (3 × 3 local maxima, at most
+    ``peaks``), and their quality in [0, 1]."""
+    import cv2
+
+    out = np.asarray(output, dtype=np.float64)
+    quality = 1.0 / (1.0 + np.exp(-out[0]))
+    local_max = cv2.dilate(quality.astype(np.float32), np.ones((3, 3), np.uint8)) <= quality.astype(np.float32)
+    v, u = np.nonzero(local_max)
+    order = np.lexsort((u, v, -quality[v, u]))[:peaks]  # best first, ties by position
+    v, u = v[order], u[order]
+    stride = size / quality.shape[0]
+    rects = Rectangles(
+        np.stack([(u + 0.5) * stride, (v + 0.5) * stride], axis=1),
+        0.5 * np.arctan2(out[1, v, u], out[2, v, u]),
+        np.abs(out[4, v, u]) * size,
+        np.abs(out[3, v, u]) * size,
+    )
+    return rects, quality[v, u]

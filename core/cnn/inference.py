@@ -13,7 +13,7 @@ import numpy as np
 import numpy.typing as npt
 import torch
 
-from core.cnn.heads import decode_grid, decode_params
+from core.cnn.heads import decode_dense, decode_grid, decode_params
 from core.cnn.model_io import LoadedModel
 from core.cnn.rectangles import Rectangles, rectangle_matches
 
@@ -34,7 +34,8 @@ def predict(model: LoadedModel, inputs: npt.NDArray[np.float32], batch_size: int
         batch_size: inputs per forward pass.
 
     Returns:
-        Per input: the rectangles (the direct head: one; the grid head: one per cell)
+        Per input: the rectangles (the direct head: one; the grid head: one per cell; the
+        dense head: one per quality peak)
         and their (n,) quality in [0, 1] (graspability; 1 for the direct head), sorted
         by descending quality.
     """
@@ -49,7 +50,7 @@ def predict(model: LoadedModel, inputs: npt.NDArray[np.float32], batch_size: int
                 if model.head == "direct":
                     results.append((decode_params(row[None], size), np.ones(1)))
                     continue
-                rects, quality = decode_grid(row, size)
+                rects, quality = decode_dense(row, size) if model.head == "dense" else decode_grid(row, size)
                 order = np.argsort(-quality, kind="stable")
                 results.append((rects.subset(order), quality[order]))
     return results

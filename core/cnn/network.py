@@ -12,7 +12,8 @@ cores, a ResNet-18/50 would overfit and take hours an epoch; this one has about
 0.2 M parameters (under 1 MB), trains in minutes and runs in milliseconds.
 
 Input: (B, 3, S, S) RG-D (:mod:`core.cnn.preprocess`), S a multiple of 16.
-Output: ``direct``: (B, 6); ``grid``: (B, 7, S/16, S/16) (:mod:`core.cnn.heads`).
+Output: ``direct``: (B, 6); ``grid``: (B, 7, S/16, S/16); ``dense``: (B, 5, S/4, S/4)
+(:mod:`core.cnn.heads`).
 
 For inference, :func:`inference_copy` folds every batch norm into the convolution before
 it and stores the weights channels-last: the same function (to float rounding) in about
@@ -27,7 +28,7 @@ from dataclasses import asdict, dataclass
 import torch
 from torch import nn
 
-from core.cnn.heads import DIRECT_OUTPUTS, GRID_OUTPUTS, HEADS
+from core.cnn.heads import DENSE_OUTPUTS, DENSE_STRIDE, DIRECT_OUTPUTS, GRID_OUTPUTS, HEADS
 
 
 @dataclass(frozen=True)
@@ -113,9 +114,16 @@ class GraspNet(nn.Module):
                 nn.Dropout(self.config.dropout),
                 nn.Linear(self.config.fc_units, DIRECT_OUTPUTS),
             )
-        else:
+        elif self.config.head == "grid":
             self.head = nn.Sequential(
                 nn.Conv2d(w3, w3, 3, padding=1), nn.ReLU(inplace=True), nn.Conv2d(w3, GRID_OUTPUTS, 1)
+            )
+        else:  # dense: two transposed convolutions from S/16 up to S/DENSE_STRIDE
+            assert DENSE_STRIDE == 4
+            self.head = nn.Sequential(
+                nn.ConvTranspose2d(w3, w2, 4, stride=2, padding=1), nn.ReLU(inplace=True),
+                nn.ConvTranspose2d(w2, w1, 4, stride=2, padding=1), nn.ReLU(inplace=True),
+                nn.Conv2d(w1, w1, 3, padding=1), nn.ReLU(inplace=True), nn.Conv2d(w1, DENSE_OUTPUTS, 1),
             )
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:

@@ -7,7 +7,7 @@
 function of the scene and the rectangle, and :meth:`CnnPlanner.features_for_keys`
 rebuilds exactly the same grasp from it without the network.
 
-Quality is the network's graspability (``grid`` head) or 1 (``direct`` head).
+Quality is the network's graspability (``grid`` head), its quality map at the peak (``dense``) or 1 (``direct``).
 Grasps whose rectangle is wider than the gripper's stroke keep their rectangle and
 get the opening clipped to the stroke and the ``TOO_WIDE`` prefilter code, so a
 ranker puts them last.

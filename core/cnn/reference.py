@@ -74,6 +74,8 @@ def reference_forward(state: Mapping[str, npt.ArrayLike], config: NetworkConfig,
     Returns:
         ``direct``: (6,); ``grid``: (7, S/16, S/16).
     """
+    if config.head not in ("direct", "grid"):
+        raise ValueError(f"reference_forward: head {config.head!r} is not written out here (direct and grid are)")
     s = {k: np.asarray(v, dtype=np.float64) for k, v in state.items()}
     y = np.asarray(x, dtype=np.float64)
     y = np.maximum(_bn(_conv(y, s["stem.0.weight"], None, 2, 2), s, "stem.1"), 0.0)

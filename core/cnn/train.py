@@ -127,6 +127,8 @@ def batch_loss(
     output: torch.Tensor, positives: list[Rectangles], head: str, size: int, pos_weight: float
 ) -> torch.Tensor:
     """The loss of one batch (see the module docstring); ``positives`` in input px."""
+    if head == "dense":
+        return _dense_loss(output, positives, size, pos_weight)
     grid = output.shape[-1] if head == "grid" else 1
     images, cells, params, offsets = _batch_targets(positives, size, grid)
     images_t = torch.from_numpy(images)
@@ -154,6 +156,25 @@ def batch_loss(
     groups = images_t * (grid * grid) + cells_t
     n_cells = len(np.unique(images * grid * grid + cells))
     return confidence + _min_per_group(per_gt, groups) / n_cells
+
+
+def _dense_loss(output: torch.Tensor, positives: list[Rectangles], size: int, pos_weight: float) -> torch.Tensor:
+    """GG-CNN's loss: cross-entropy of the quality map on the positives' centre thirds, and
+    smooth-L1 of the angle and size maps where they are marked."""
+    from core.cnn.heads import dense_targets
+
+    masks, maps = zip(*(dense_targets(rects, size) for rects in positives))
+    mask = torch.from_numpy(np.stack(masks))  # (B, M, M)
+    wanted = torch.from_numpy(np.stack(maps))  # (B, 4, M, M)
+    confidence = F.binary_cross_entropy_with_logits(
+        output[:, 0], mask, pos_weight=torch.tensor(pos_weight, dtype=output.dtype)
+    )
+    marked = mask.bool()
+    if not bool(marked.any()):
+        return confidence
+    predicted = output[:, 1:].permute(0, 2, 3, 1)[marked]  # (P, 4)
+    target = wanted.permute(0, 2, 3, 1)[marked]
+    return confidence + F.smooth_l1_loss(predicted, target, beta=0.1, reduction="none").sum(1).mean()
 
 
 def evaluate_split(model: LoadedModel, data: RectangleDataset, split: str) -> dict[str, Any]:

@@ -47,6 +47,30 @@ def test_grid_decoding_places_centres_in_their_cells():
     assert cell_of(outside, size, grid)[0] == -1
 
 
+def test_dense_targets_mark_the_centre_third_and_decode_back():
+    from core.cnn.heads import decode_dense, dense_targets
+
+    size = 128  # maps are 32 x 32, 4 input px per map pixel
+    rect = Rectangles(np.array([[66.0, 42.0]]), np.array([0.3]), np.array([60.0]), np.array([24.0]))
+    mask, maps = dense_targets(rect, size)
+    v, u = np.nonzero(mask)
+    # the centre third: 20 x 8 input px, i.e. about 5 x 2 map pixels around (66, 42) / 4
+    assert 6 <= mask.sum() <= 24
+    assert abs((u.mean() + 0.5) * 4 - 66) < 4 and abs((v.mean() + 0.5) * 4 - 42) < 4
+    np.testing.assert_allclose(maps[:, v, u].T, [[np.sin(0.6), np.cos(0.6), 24 / size, 60 / size]] * len(v), rtol=1e-6)
+    out = np.zeros((5, 32, 32))
+    out[0] = np.where(mask > 0, 3.0, -3.0)
+    out[0, 10, 16] = 6.0  # the peak: map pixel (16, 10), centre (66, 42) in input px
+    out[1:] = maps
+    rects, quality = decode_dense(out, size)
+    np.testing.assert_allclose(rects.centre[0], [66.0, 42.0])
+    assert rects.angle[0] == pytest.approx(0.3) and quality[0] == pytest.approx(1 / (1 + np.exp(-6.0)))
+    assert rects.width[0] == pytest.approx(60) and rects.height[0] == pytest.approx(24)
+    assert len(rects) <= 64 and np.all(np.diff(quality) <= 0)  # at most 64 peaks, best first
+    empty_mask, _ = dense_targets(Rectangles.empty(), size)
+    assert not empty_mask.any()
+
+
 def test_rgd_input_replaces_blue_by_depth():
     H, W = 96, 128
     rgb = np.zeros((H, W, 3), np.uint8)

@@ -19,11 +19,11 @@ from core.cnn.train import TrainConfig, train
 SMALL_INPUT = InputConfig(input_size=64, crop_fraction=1.0)
 
 
-@pytest.mark.parametrize("head", ["grid", "direct"])
+@pytest.mark.parametrize("head", ["grid", "direct", "dense"])
 def test_network_output_shapes(head: str):
     net = GraspNet(NetworkConfig(head=head)).eval()
     out = net(torch.zeros(2, 3, 128, 128))
-    assert tuple(out.shape) == ((2, 7, 8, 8) if head == "grid" else (2, 6))
+    assert tuple(out.shape) == {"grid": (2, 7, 8, 8), "direct": (2, 6), "dense": (2, 5, 32, 32)}[head]
     assert parameter_count(net) < 1_000_000
 
 
@@ -32,7 +32,7 @@ def _fast(head: str = "grid", seed: int = 0, epochs: int = 2) -> TrainConfig:
                        batch_size=8, seed=seed, threads=1, checkpoint_every=1)
 
 
-@pytest.mark.parametrize("head", ["grid", "direct"])
+@pytest.mark.parametrize("head", ["grid", "direct", "dense"])
 def test_training_is_deterministic_with_a_seed(bar_folder: Path, tmp_path: Path, head: str):
     data = load_dataset(bar_folder, SMALL_INPUT)
     a, report_a = train(data, _fast(head), progress=False)
@@ -58,11 +58,12 @@ def test_checkpoints_and_model_file_round_trip(bar_folder: Path, tmp_path: Path)
     assert load_model(tmp_path / "ckpt" / "epoch_001.pt").train["epoch"] == 1
 
 
-def test_training_learns_the_bars(tmp_path: Path):
+@pytest.mark.parametrize("head", ["grid", "dense"])
+def test_training_learns_the_bars(tmp_path: Path, head: str):
     from tests.core.cnn.conftest import write_bar_folder
 
     data = load_dataset(write_bar_folder(tmp_path / "bars", 48, seed=3), SMALL_INPUT)
-    config = replace(_fast(epochs=30), network=NetworkConfig(widths=(8, 16, 24, 32)), learning_rate=5e-3)
+    config = replace(_fast(epochs=30), network=NetworkConfig(head=head, widths=(8, 16, 24, 32)), learning_rate=5e-3)
     model, report = train(data, config, progress=False)
     idx = data.indices("train")
     trained = top1_accuracy([r for r, _ in predict(model, data.inputs[idx])], [data.positives[i] for i in idx])
@@ -72,7 +73,8 @@ def test_training_learns_the_bars(tmp_path: Path):
     untrained = LoadedModel(untrained_net, SMALL_INPUT)
     before = top1_accuracy([r for r, _ in predict(untrained, data.inputs[idx])], [data.positives[i] for i in idx])
     assert report["loss"][-1] < report["loss"][0]
-    assert trained >= 0.5 and trained > before
+    # the dense head learns the bars more slowly in 30 epochs (on the generated set too, docs/cnn)
+    assert trained >= {"grid": 0.5, "dense": 0.25}[head] and trained > before
 
 
 def test_model_file_of_another_version_is_refused(tmp_path: Path):
@@ -123,7 +125,7 @@ def test_network_matches_the_naive_numpy_forward(head: str):
     np.testing.assert_allclose(reference_forward(state, config, x), fast, rtol=1e-4, atol=1e-4)
 
 
-@pytest.mark.parametrize("head", ["grid", "direct"])
+@pytest.mark.parametrize("head", ["grid", "direct", "dense"])
 def test_the_folded_inference_copy_is_the_same_function(head: str):
     from core.cnn.network import inference_copy
 
