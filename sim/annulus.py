@@ -35,6 +35,7 @@ from sim.objects import (
     base_link_pose,
     collision_vertices,
     load_object,
+    random_rotation,
     settle,
 )
 from sim.scenegen import GRAVITY, SceneGenConfig, add_table, render
@@ -180,8 +181,7 @@ class AnnulusSceneConfig:
 
 
 def _ring_rotation(pose: str, rng: np.random.Generator) -> npt.NDArray[np.float64]:
-    from sim.objects import random_rotation
-
+    """(3, 3) a ring's rotation: a random yaw (lying), on its rim then yawed (standing), uniform (pile)."""
     yaw = float(rng.uniform(0.0, 2.0 * np.pi))
     Rz = np.array([[math.cos(yaw), -math.sin(yaw), 0.0], [math.sin(yaw), math.cos(yaw), 0.0], [0.0, 0.0, 1.0]])
     if pose == "lying":
