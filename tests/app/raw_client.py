@@ -149,11 +149,13 @@ def run_async(coroutine_function) -> None:
         raise errors[0]
 
 
-async def connect(app: Any, stack: contextlib.AsyncExitStack, url: str | None = None) -> tuple[RawViserClient, Any]:
-    """A raw client of ``app`` (entered on ``stack``) whose new session has planned its first
-    scene and built its panels; returns (client, session)."""
+async def connect(
+    app: Any, stack: contextlib.AsyncExitStack, url: str | None = None, client_class: type[RawViserClient] = RawViserClient,
+) -> tuple[Any, Any]:
+    """A raw client (``client_class``) of ``app`` (entered on ``stack``) whose new session has
+    planned its first scene and built its panels; returns (client, session)."""
     before = set(app.sessions)
-    client = await stack.enter_async_context(RawViserClient(url or f"http://127.0.0.1:{app.port}"))
+    client = await stack.enter_async_context(client_class(url or f"http://127.0.0.1:{app.port}"))
     await client.wait_until(lambda: set(app.sessions) - before)
     session = app.sessions[(set(app.sessions) - before).pop()]
     await client.wait_until(lambda: session.state.grasps is not None and "Your name" in client.components)

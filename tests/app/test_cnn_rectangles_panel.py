@@ -20,7 +20,7 @@ from core.cnn.cornell import write_rectangles
 from core.cnn.planner import rectangles_from_keys
 from core.cnn.rectangles import Rectangles
 from core.scene_io import static_scenes_dir
-from tests.app.raw_client import RawViserClient, run_async
+from tests.app.raw_client import RawViserClient, connect, run_async
 
 PREDICTED, LABELED = "CNN rectangles (predicted)", "Labeled rectangles"
 PANEL_SCALE = 320 / 640  # the panel's image width over single_000's
@@ -54,16 +54,6 @@ class ImageClient(RawViserClient):
         from PIL import Image
 
         return np.asarray(Image.open(io.BytesIO(self.images[label])).convert("RGB"))
-
-
-async def connect(app: Any, stack: contextlib.AsyncExitStack) -> tuple[ImageClient, Any]:
-    """An ImageClient of ``app`` whose session has planned its first scene (as ``raw_client.connect``)."""
-    before = set(app.sessions)
-    client = await stack.enter_async_context(ImageClient(f"http://127.0.0.1:{app.port}"))
-    await client.wait_until(lambda: set(app.sessions) - before)
-    session = app.sessions[(set(app.sessions) - before).pop()]
-    await client.wait_until(lambda: session.state.grasps is not None and "Your name" in client.components)
-    return client, session
 
 
 def colour_near(image: np.ndarray, uv: np.ndarray, colour, radius: int = 1) -> bool:
@@ -104,7 +94,7 @@ def test_the_images_panel_draws_the_cnn_rectangles_beside_the_labeled_ones(label
 
     async def run() -> None:
         async with contextlib.AsyncExitStack() as stack:
-            client, session = await connect(app, stack)
+            client, session = await connect(app, stack, client_class=ImageClient)
             assert not client.visible.get(PREDICTED, False)  # edge pairs: no rectangles
             await client.update("Planner", "cnn")
             await client.wait_until(lambda: session.state.grasps.planner == "cnn" and client.visible.get(PREDICTED))
@@ -165,7 +155,7 @@ def test_a_malformed_labeled_file_is_reported_in_the_legend_and_the_prediction_s
 
     async def run() -> None:
         async with contextlib.AsyncExitStack() as stack:
-            client, _ = await connect(app, stack)
+            client, _ = await connect(app, stack, client_class=ImageClient)
             await client.update("Planner", "cnn")
             await client.wait_until(lambda: client.visible.get(PREDICTED, False))
             await client.wait_until(lambda: any("not shown" in c for c in client.contents.values()))
