@@ -6,7 +6,8 @@
 - stack unloading in the style of the seed's Table 6: per pile round, how many of its
   objects were left on the table (not removed by a grasp).
 
-Run: ``.venv/bin/python scripts/gpa_eval_table.py [docs/gpa/eval]``
+Run: ``.venv/bin/python scripts/gpa_eval_table.py [FOLDER ...]`` (default docs/gpa/eval; several
+folders: the chunks of one run, e.g. the stacks of seeds 0-3, count as one run).
 """
 
 from __future__ import annotations
@@ -24,17 +25,20 @@ NOT_ATTEMPTS = ("no_candidates", "no_attempt")
 REMOVING = ("success", "wrong_object")
 
 
-def _runs(folder: Path) -> dict[tuple[str, str, str], list[dict]]:
-    """(scene kind, mode, planner) -> the attempts rows of each run's CSV in ``folder``."""
-    runs = {}
-    for path in sorted(folder.glob("attempts_*.csv")):
-        parts = path.stem.split("_")  # attempts_<kind>_<ranker>_<arm|floating>[_<planner...>]
-        if len(parts) < 4 or parts[3] not in ("arm", "floating"):
-            continue
-        kind, mode = parts[1], parts[3]
-        planner = "_".join(parts[4:]) or "edge_pairs"
-        with path.open() as f:
-            runs[(kind, mode, planner)] = list(csv.DictReader(f))
+def _runs(folders: list[Path]) -> dict[tuple[str, str, str], list[dict]]:
+    """(scene kind, mode, planner) -> the attempts rows of each run's CSV in ``folders``; a run in
+    several folders (chunks by seed of one long run) is one run, its rounds told apart by folder."""
+    runs: dict[tuple[str, str, str], list[dict]] = {}
+    for index, folder in enumerate(folders):
+        for path in sorted(folder.glob("attempts_*.csv")):
+            parts = path.stem.split("_")  # attempts_<kind>_<ranker>_<arm|floating>[_<planner...>]
+            if len(parts) < 4 or parts[3] not in ("arm", "floating"):
+                continue
+            kind, mode = parts[1], parts[3]
+            planner = "_".join(parts[4:]) or "edge_pairs"
+            with path.open() as f:
+                rows = [{**r, "round": f"{index}:{r['round']}"} for r in csv.DictReader(f)]
+            runs.setdefault((kind, mode, planner), []).extend(rows)
     return runs
 
 
@@ -105,8 +109,7 @@ def stack_table(runs: dict[tuple[str, str], list[dict]]) -> str:
 
 
 def main() -> None:
-    folder = Path(sys.argv[1] if len(sys.argv) > 1 else "docs/gpa/eval")
-    runs = _runs(folder)
+    runs = _runs([Path(a) for a in sys.argv[1:]] or [Path("docs/gpa/eval")])
     print("### Runs\n\n" + run_table(runs) + "\n\n### GPA by mode\n\n" + mode_table(runs)
           + "\n\n### Stack unloading (seed 000 Table 6 style)\n\n" + stack_table(runs))
 
