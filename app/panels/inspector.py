@@ -59,14 +59,15 @@ def features_html(rows: tuple[FeatureRow, ...]) -> str:
             '<table style="width:100%;border-collapse:collapse">'
         )
         for row in members:
+            # name, value and rating on one line; meaning and bands below across the panel's
+            # width (bands kept in the value's narrow column wrapped the meaning line by line)
             bands = band_text(row)
+            below = html.escape(row.meaning) + (f" · {html.escape(bands)}" if bands else "")
             parts.append(
                 '<tr style="border-top:1px solid #ddd">'
-                f'<td style="padding:2px 0"><code>{html.escape(row.name)}</code><br>'
-                f'<span style="color:#666">{html.escape(row.meaning)}</span></td>'
-                f'<td style="text-align:right;white-space:nowrap">{html.escape(_value_text(row))}<br>{chip(row.rating)}'
-                + (f'<br><span style="color:#666">{html.escape(bands)}</span>' if bands else "")
-                + "</td></tr>"
+                f'<td style="padding:2px 0 0 0"><code>{html.escape(row.name)}</code></td>'
+                f'<td style="text-align:right;white-space:nowrap">{html.escape(_value_text(row))} {chip(row.rating)}</td>'
+                f'</tr><tr><td colspan="2" style="color:#666;padding:0 0 2px 0">{below}</td></tr>'
             )
         parts.append("</table></details>")
     parts.append("</div>")
