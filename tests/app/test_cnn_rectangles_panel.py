@@ -80,17 +80,24 @@ def labeled_scenes(tmp_path_factory):
     return folder, top1
 
 
-def test_the_images_panel_draws_the_cnn_rectangles_beside_the_labeled_ones(labeled_scenes, tmp_path) -> None:
+def app_on(scenes_dir, tmp_path):
+    """A real in-process server on ``scenes_dir``'s ``single_000``, its store in ``tmp_path``."""
     from app.config import PlannerDefaults, ServeConfig
     from app.scene_view import ViewStyle
     from app.server import GraspLabApp
     from tests.app.browser import free_port
 
+    return GraspLabApp(ServeConfig(
+        scene="single_000", scenes_dir=scenes_dir, port=free_port(), db=tmp_path / "labels.sqlite",
+        style=ViewStyle(max_points=3000), planner=PlannerDefaults(sample_size=100),
+    ))
+
+
+def test_the_images_panel_draws_the_cnn_rectangles_beside_the_labeled_ones(labeled_scenes, tmp_path) -> None:
+
     folder, top1 = labeled_scenes
     style = RectStyle()
-    config = ServeConfig(scene="single_000", scenes_dir=folder, port=free_port(), db=tmp_path / "labels.sqlite",
-                         style=ViewStyle(max_points=3000), planner=PlannerDefaults(sample_size=100))
-    app = GraspLabApp(config)
+    app = app_on(folder, tmp_path)
 
     async def run() -> None:
         async with contextlib.AsyncExitStack() as stack:
@@ -140,18 +147,12 @@ def test_the_images_panel_draws_the_cnn_rectangles_beside_the_labeled_ones(label
 
 
 def test_a_malformed_labeled_file_is_reported_in_the_legend_and_the_prediction_still_drawn(labeled_scenes, tmp_path) -> None:
-    from app.config import PlannerDefaults, ServeConfig
-    from app.scene_view import ViewStyle
-    from app.server import GraspLabApp
-    from tests.app.browser import free_port
 
     folder, _ = labeled_scenes
     broken = tmp_path / "scenes"
     shutil.copytree(folder / "single_000", broken / "single_000")
     (broken / "single_000" / POSITIVE_FILE).write_text("10 10\n20 twenty\n")
-    config = ServeConfig(scene="single_000", scenes_dir=broken, port=free_port(), db=tmp_path / "labels.sqlite",
-                         style=ViewStyle(max_points=3000), planner=PlannerDefaults(sample_size=100))
-    app = GraspLabApp(config)
+    app = app_on(broken, tmp_path)
 
     async def run() -> None:
         async with contextlib.AsyncExitStack() as stack:

@@ -103,21 +103,26 @@ def test_broken_or_mismatched_model_files_are_refused(tmp_path: Path):
         load_model(path)
 
 
-@pytest.mark.parametrize("head", ["grid", "direct"])
-def test_network_matches_the_naive_numpy_forward(head: str):
-    from core.cnn.reference import reference_forward
-
-    torch.manual_seed(4)
+def small_net(head: str, seed: int) -> tuple[NetworkConfig, GraspNet]:
+    """A small seeded network in eval mode with non-trivial batch-norm statistics."""
+    torch.manual_seed(seed)
     config = NetworkConfig(head=head, widths=(8, 12, 16, 24), fc_units=32)
     net = GraspNet(config)
-    with torch.no_grad():  # non-trivial batch-norm statistics
+    with torch.no_grad():
         for module in net.modules():
             if isinstance(module, torch.nn.BatchNorm2d):
                 module.running_mean.uniform_(-0.2, 0.2)
                 module.running_var.uniform_(0.5, 1.5)
                 module.weight.uniform_(0.5, 1.5)
                 module.bias.uniform_(-0.2, 0.2)
-    net.eval()
+    return config, net.eval()
+
+
+@pytest.mark.parametrize("head", ["grid", "direct"])
+def test_network_matches_the_naive_numpy_forward(head: str):
+    from core.cnn.reference import reference_forward
+
+    config, net = small_net(head, seed=4)
     x = np.random.default_rng(0).random((3, 64, 64), dtype=np.float32)
     with torch.no_grad():
         fast = net(torch.from_numpy(x[None])).numpy()[0]
@@ -129,17 +134,7 @@ def test_network_matches_the_naive_numpy_forward(head: str):
 def test_the_folded_inference_copy_is_the_same_function(head: str):
     from core.cnn.network import inference_copy
 
-    torch.manual_seed(5)
-    config = NetworkConfig(head=head, widths=(8, 12, 16, 24), fc_units=32)
-    net = GraspNet(config)
-    with torch.no_grad():  # non-trivial batch-norm statistics, so folding them matters
-        for module in net.modules():
-            if isinstance(module, torch.nn.BatchNorm2d):
-                module.running_mean.uniform_(-0.2, 0.2)
-                module.running_var.uniform_(0.5, 1.5)
-                module.weight.uniform_(0.5, 1.5)
-                module.bias.uniform_(-0.2, 0.2)
-    net.eval()
+    _, net = small_net(head, seed=5)  # its batch-norm statistics make folding matter
     before = {k: v.clone() for k, v in net.state_dict().items()}
     fast = inference_copy(net)
     assert not any(isinstance(m, torch.nn.BatchNorm2d) for m in fast.modules())
