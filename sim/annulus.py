@@ -38,7 +38,7 @@ from sim.objects import (
     random_rotation,
     settle,
 )
-from sim.scenegen import GRAVITY, SceneGenConfig, add_table, render
+from sim.scenegen import GRAVITY, SceneGenConfig, add_table, render_segmented
 
 if TYPE_CHECKING:
     from pybullet_utils.bullet_client import BulletClient
@@ -244,11 +244,8 @@ def generate_annulus_scene(
                 continue
             if not _rings_valid(client, bodies, config):
                 continue
-            rgb, depth, body_map = render(client, K, T_world_cam, gen.camera, gen.shadows)
-            segmentation = np.zeros(body_map.shape, dtype=np.int32)
-            for object_id, body in enumerate(bodies, start=1):
-                segmentation[body_map == body] = object_id
-            if np.bincount(segmentation.ravel(), minlength=len(bodies) + 1)[1:].min() < gen.min_visible_pixels:
+            rgb, depth, segmentation, visible = render_segmented(client, bodies, K, T_world_cam, gen.camera, gen.shadows)
+            if visible.min() < gen.min_visible_pixels:
                 continue
             objects = tuple(SceneObject(k, urdf, 1.0, base_link_pose(client, b)) for k, b in enumerate(bodies, start=1))
         finally:

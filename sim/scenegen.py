@@ -320,6 +320,27 @@ def render(
     return rgb, depth, body
 
 
+
+def render_segmented(
+    client: BulletClient,
+    bodies: list[int],
+    K: npt.NDArray[np.float64],
+    T_world_cam: npt.NDArray[np.float64],
+    camera: CameraConfig,
+    shadows: bool = True,
+) -> tuple[npt.NDArray[np.uint8], npt.NDArray[np.float32], npt.NDArray[np.int32], npt.NDArray[np.int64]]:
+    """:func:`render`, with the segmentation of ``bodies`` (object ids 1, 2, ... in that order, 0 elsewhere).
+
+    Returns:
+        rgb, depth, segmentation (H, W) int32, and (len(bodies),) each object's visible pixels.
+    """
+    rgb, depth, body_map = render(client, K, T_world_cam, camera, shadows)
+    segmentation = np.zeros(body_map.shape, dtype=np.int32)
+    for object_id, body in enumerate(bodies, start=1):
+        segmentation[body_map == body] = object_id
+    return rgb, depth, segmentation, np.bincount(segmentation.ravel(), minlength=len(bodies) + 1)[1:]
+
+
 # --------------------------------------------------------------------------- world
 
 
@@ -494,12 +515,10 @@ def generate_scene(
                 continue
             if not _layout_is_valid(client, bodies, config):
                 continue
-            rgb, depth, body_map = render(client, K, T_world_cam, config.camera, config.shadows)
-            segmentation = np.zeros(body_map.shape, dtype=np.int32)
-            for object_id, body in enumerate(bodies, start=1):
-                segmentation[body_map == body] = object_id
-            counts = np.bincount(segmentation.ravel(), minlength=len(bodies) + 1)
-            if counts[1:].min() < config.min_visible_pixels:
+            rgb, depth, segmentation, visible = render_segmented(
+                client, bodies, K, T_world_cam, config.camera, config.shadows
+            )
+            if visible.min() < config.min_visible_pixels:
                 continue
             objects = tuple(
                 SceneObject(
