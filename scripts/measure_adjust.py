@@ -415,6 +415,15 @@ def merge_attempts(paths: list[Path], study: str) -> list[dict]:
     return list(merged.values())
 
 
+def write_attempts(path: Path, rows: list[dict]) -> None:
+    """The attempt rows as a CSV file (its folder made), the first row's keys as the header."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with path.open("w", newline="") as handle:
+        writer = csv.DictWriter(handle, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
+
+
 def markdown_cell(successes: int, attempts: int) -> str:
     """``p % (s/n) [lo–hi]``: the rate, the counts and the 95 % Wilson interval."""
     low, high = wilson(successes, attempts)
@@ -455,11 +464,7 @@ def main() -> int:
     started = time.perf_counter()
     if args.study == "merge":
         rows = merge_attempts([Path(p) for p in args.inputs.split(",")], args.of)
-        args.out.mkdir(parents=True, exist_ok=True)
-        with (args.out / f"{args.of}{args.tag}_attempts.csv").open("w", newline="") as handle:
-            writer = csv.DictWriter(handle, fieldnames=list(rows[0]))
-            writer.writeheader()
-            writer.writerows(rows)
+        write_attempts(args.out / f"{args.of}{args.tag}_attempts.csv", rows)
         keys = ("mode", "kind", "planner", "noise", "variant") if args.of == "adjust" else ("kind", "planner", "variant")
         summary = {"study": args.of, "merged_from": args.inputs.split(","), "seed": SCENE_SEED,
                    "cells": summarize(rows, keys), "overall": summarize(rows, tuple(k for k in keys if k != "kind"))}
@@ -481,11 +486,7 @@ def main() -> int:
             for index in range(args.first, args.first + args.scenes):
                 rows += annulus_rows(pose, index, camera)  # type: ignore[arg-type]
                 print(f"ring {pose} {index + 1 - args.first}/{args.scenes} ({time.perf_counter() - started:.0f} s)", file=sys.stderr)
-        args.out.mkdir(parents=True, exist_ok=True)
-        with (args.out / f"annulus{args.tag}_attempts.csv").open("w", newline="") as handle:
-            writer = csv.DictWriter(handle, fieldnames=list(rows[0]))
-            writer.writeheader()
-            writer.writerows(rows)
+        write_attempts(args.out / f"annulus{args.tag}_attempts.csv", rows)
         summary = {"study": "annulus", "scenes_per_pose": args.scenes, "seed": SCENE_SEED, "rings_per_pile": RING_PILE,
                    "hand_camera_px": list(camera), "cells": summarize(rows, ("kind", "planner", "variant"))}
         (args.out / f"annulus{args.tag}_summary.json").write_text(json.dumps(summary, indent=1))
@@ -495,11 +496,7 @@ def main() -> int:
         for trial in range(args.scenes):
             rows += teabox_rows(trial, camera)  # type: ignore[arg-type]
             print(f"teabox {trial + 1}/{args.scenes} ({time.perf_counter() - started:.0f} s)", file=sys.stderr)
-        args.out.mkdir(parents=True, exist_ok=True)
-        with (args.out / "teabox_attempts.csv").open("w", newline="") as handle:
-            writer = csv.DictWriter(handle, fieldnames=list(rows[0]))
-            writer.writeheader()
-            writer.writerows(rows)
+        write_attempts(args.out / "teabox_attempts.csv", rows)
         summary = {"study": "teabox", "trials": args.scenes, "seed": SCENE_SEED, "urdf": TEABOX_URDF,
                    "hand_camera_px": list(camera), "cells": summarize(rows, ("variant",))}
         (args.out / "teabox_summary.json").write_text(json.dumps(summary, indent=1))
@@ -509,11 +506,7 @@ def main() -> int:
         for kind in kinds:
             for index in range(args.scenes):
                 rows += pose_rows(kind, index, args.captures, args.noise)
-        args.out.mkdir(parents=True, exist_ok=True)
-        with (args.out / f"pose_{args.noise}_attempts.csv").open("w", newline="") as handle:
-            writer = csv.DictWriter(handle, fieldnames=list(rows[0]))
-            writer.writeheader()
-            writer.writerows(rows)
+        write_attempts(args.out / f"pose_{args.noise}_attempts.csv", rows)
         summary = {"study": "pose", "noise": args.noise, "captures": args.captures, "scenes_per_kind": args.scenes,
                    "seed": SCENE_SEED, "angle_deg": POSE_ANGLE_DEG, "centre_mm": POSE_CENTRE_MM, "rows": pose_summary(rows)}
         (args.out / f"pose_{args.noise}_summary.json").write_text(json.dumps(summary, indent=1))
@@ -526,11 +519,7 @@ def main() -> int:
             else:
                 rows += capture_rows(kind, index, args.captures, args.noise, tuple(args.fusions.split(",")))
             print(f"{kind} {index + 1 - args.first}/{args.scenes} ({time.perf_counter() - started:.0f} s)", file=sys.stderr)
-    args.out.mkdir(parents=True, exist_ok=True)
-    with (args.out / f"{args.study}{args.tag}_attempts.csv").open("w", newline="") as handle:
-        writer = csv.DictWriter(handle, fieldnames=list(rows[0]))
-        writer.writeheader()
-        writer.writerows(rows)
+    write_attempts(args.out / f"{args.study}{args.tag}_attempts.csv", rows)
     keys = ("kind", "planner", "noise", "variant") if args.study == "adjust" else ("kind", "planner", "variant")
     summary = {"study": args.study, "scenes_per_kind": args.scenes, "first_scene": args.first, "kinds": kinds,
                "seed": SCENE_SEED, "mode": args.mode, "pose_noise_rms_m_deg": [position, angle] if args.study == "adjust" else None,
