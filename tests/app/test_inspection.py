@@ -15,6 +15,7 @@ from tests.app.ui import (
     drag_multi_slider,
     fill_key,
     input_values,
+    new_page,
     open_page,
     ranked_keys_of,
     wait_for_input_value,
@@ -92,9 +93,7 @@ def test_two_contexts_select_independently(browser, server, ranked_keys) -> None
     pages = []
     try:
         for _ in range(2):
-            context = browser.new_context(viewport={"width": 1280, "height": 800})
-            context.set_default_timeout(LOAD_TIMEOUT_MS)
-            pages.append(context.new_page())
+            pages.append(new_page(browser))
             open_page(pages[-1], url, len(ranked_keys))
         click(pages[0], "Next")
         click(pages[1], "Previous")  # wraps to the worst candidate

@@ -22,6 +22,7 @@ from tests.app.ui import (
     click,
     goto,
     input_values,
+    new_page,
     text_input,
     wait_for_input_value,
 )
@@ -66,9 +67,7 @@ def test_labels_at_a_smaller_sample_show_after_the_readme_restart(browser, tmp_p
     labeled: list[str] = []
 
     with running_server(*serve_args) as (url, _):
-        context = browser.new_context(viewport={"width": 1280, "height": 800})
-        context.set_default_timeout(LOAD_TIMEOUT_MS)
-        page = context.new_page()
+        page = new_page(browser)
         try:
             goto(page, url)
             sign_in_with_token(page, "ada", token)
@@ -94,7 +93,7 @@ def test_labels_at_a_smaller_sample_show_after_the_readme_restart(browser, tmp_p
                 )
             left_at = selected_key(page)
         finally:
-            context.close()
+            page.context.close()
     with LabelStore(db, create=False) as store:
         stored = store.current_labels(scene)
     assert sorted(stored) == sorted(labeled) and len(set(labeled)) == N_LABELS
@@ -106,9 +105,7 @@ def test_labels_at_a_smaller_sample_show_after_the_readme_restart(browser, tmp_p
     assert outside, "every label is in the 10,000 sample anyway: the restart would test nothing"
 
     with running_server(*serve_args) as (url, _):
-        context = browser.new_context(viewport={"width": 1280, "height": 800})
-        context.set_default_timeout(LOAD_TIMEOUT_MS)
-        page = context.new_page()
+        page = new_page(browser)
         try:
             goto(page, url)
             # Before anyone signs in: the server's sample, joined with every label.
@@ -124,4 +121,4 @@ def test_labels_at_a_smaller_sample_show_after_the_readme_restart(browser, tmp_p
             wait_for_input_value(page, f"{LABELING_SAMPLE}")
             wait_for_input_value(page, left_at)  # and on the candidate she left
         finally:
-            context.close()
+            page.context.close()

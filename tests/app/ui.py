@@ -14,6 +14,13 @@ POLL_MS = 250  # page.wait_for_function polls on a timer, not on animation frame
 COUNT_RE = re.compile(r"showing ([\d,]+) of ([\d,]+)")
 
 
+def new_page(browser, width: int = 1280, height: int = 800):
+    """A page in a fresh browser context of that viewport, with the tests' load time-out."""
+    context = browser.new_context(viewport={"width": width, "height": height})
+    context.set_default_timeout(LOAD_TIMEOUT_MS)
+    return context.new_page()
+
+
 def canvas_pixels(page) -> np.ndarray:
     """The 3D canvas as an (H, W, 3) uint8 array."""
     from PIL import Image
