@@ -14,9 +14,6 @@ centre of the three contacts).
 from __future__ import annotations
 
 import functools
-import hashlib
-import os
-import tempfile
 import xml.etree.ElementTree as ET
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -25,8 +22,14 @@ import numpy as np
 import numpy.typing as npt
 
 from core.transforms import make_transform
-from sim.bullet import pybullet_data_path
-from sim.robot import PANDA_URDF, PandaArm, RobotConfig, pose_to_pybullet, pybullet_to_pose
+from sim.robot import (
+    PandaArm,
+    RobotConfig,
+    panda_urdf_part,
+    pose_to_pybullet,
+    pybullet_to_pose,
+    write_temp_urdf,
+)
 
 if TYPE_CHECKING:
     from pybullet_utils.bullet_client import BulletClient
@@ -76,19 +79,7 @@ def mounted_urdf_path(tool: str) -> Path:
     """
     if tool not in TOOL_URDFS:
         raise ValueError(f"tool: expected one of {sorted(TOOL_URDFS)}, got {tool!r}")
-    data = Path(pybullet_data_path())
-    root = ET.parse(data / PANDA_URDF).getroot()
-    arm_links = {f"panda_link{i}" for i in range(9)}
-    for element in list(root):
-        if element.tag == "link" and element.get("name") not in arm_links:
-            root.remove(element)
-        elif element.tag == "joint":
-            child = element.find("child")
-            if child is None or child.get("link") not in arm_links:
-                root.remove(element)
-    for mesh in root.iter("mesh"):
-        relative = mesh.get("filename", "").removeprefix("package://")
-        mesh.set("filename", str((data / "franka_panda" / relative).resolve()))
+    root = panda_urdf_part({f"panda_link{i}" for i in range(9)}, "child")
     names = {element.get("name") for element in root if element.tag == "material"}
     for element in ET.parse(TOOL_URDFS[tool]).getroot():
         if element.tag != "material" or element.get("name") not in names:
@@ -98,14 +89,7 @@ def mounted_urdf_path(tool: str) -> Path:
     ET.SubElement(mount, "child", link=TOOL_ROOTS[tool])
     ET.SubElement(mount, "origin", rpy=MOUNT_RPY, xyz="0 0 0")
     root.set("name", f"panda_arm_{TOOL_ROOTS[tool]}")
-    text = ET.tostring(root, encoding="unicode")
-    digest = hashlib.sha256(text.encode()).hexdigest()[:12]
-    path = Path(tempfile.gettempdir()) / f"grasplab_panda_{tool}_{digest}.urdf"
-    if not path.is_file():
-        partial = path.with_suffix(f".{os.getpid()}.tmp")
-        partial.write_text(text)
-        os.replace(partial, path)
-    return path
+    return write_temp_urdf(root, f"grasplab_panda_{tool}")
 
 
 def replay_configuration(mode: str, arm_joints: npt.NDArray[np.float64], fingers: npt.NDArray[np.float64],

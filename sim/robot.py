@@ -121,6 +121,37 @@ def pose_error(T_a: npt.NDArray[np.float64], T_b: npt.NDArray[np.float64]) -> tu
     return dp, angle
 
 
+def panda_urdf_part(keep_links: set[str], joint_end: str) -> ET.Element:
+    """``panda.urdf``'s links in ``keep_links`` and the joints whose ``joint_end`` ("parent" or
+    "child") link is one of them, with absolute mesh paths into ``pybullet_data``."""
+    data = Path(pybullet_data_path())
+    root = ET.parse(data / PANDA_URDF).getroot()
+    for element in list(root):
+        if element.tag == "link" and element.get("name") not in keep_links:
+            root.remove(element)
+        elif element.tag == "joint":
+            end = element.find(joint_end)
+            if end is None or end.get("link") not in keep_links:
+                root.remove(element)
+    for mesh in root.iter("mesh"):
+        relative = mesh.get("filename", "").removeprefix("package://")
+        mesh.set("filename", str((data / "franka_panda" / relative).resolve()))
+    return root
+
+
+def write_temp_urdf(root: ET.Element, stem: str) -> Path:
+    """``root`` written once into the temp folder as ``<stem>_<content hash>.urdf`` (atomically,
+    so processes that race write the same file); its path."""
+    text = ET.tostring(root, encoding="unicode")
+    digest = hashlib.sha256(text.encode()).hexdigest()[:12]
+    path = Path(tempfile.gettempdir()) / f"{stem}_{digest}.urdf"
+    if not path.is_file():
+        partial = path.with_suffix(f".{os.getpid()}.tmp")
+        partial.write_text(text)
+        os.replace(partial, path)
+    return path
+
+
 @functools.cache
 def hand_urdf_path() -> Path:
     """A URDF of the Panda hand alone, cut from ``panda.urdf`` (same links, meshes, joints).
@@ -128,30 +159,9 @@ def hand_urdf_path() -> Path:
     The file is written once per process into the temp folder, with absolute mesh
     paths into ``pybullet_data``; its name carries a hash of its content.
     """
-    data = Path(pybullet_data_path())
-    tree = ET.parse(data / PANDA_URDF)
-    root = tree.getroot()
-    keep_links = {HAND_LINK, "panda_leftfinger", "panda_rightfinger", "panda_grasptarget"}
-    for element in list(root):
-        if element.tag == "link" and element.get("name") not in keep_links:
-            root.remove(element)
-        elif element.tag == "joint":
-            parent = element.find("parent")
-            if parent is None or parent.get("link") not in keep_links:
-                root.remove(element)
-    for mesh in root.iter("mesh"):
-        filename = mesh.get("filename", "")
-        relative = filename.removeprefix("package://")
-        mesh.set("filename", str((data / "franka_panda" / relative).resolve()))
+    root = panda_urdf_part({HAND_LINK, "panda_leftfinger", "panda_rightfinger", "panda_grasptarget"}, "parent")
     root.set("name", "panda_hand")
-    text = ET.tostring(root, encoding="unicode")
-    digest = hashlib.sha256(text.encode()).hexdigest()[:12]
-    path = Path(tempfile.gettempdir()) / f"grasplab_panda_hand_{digest}.urdf"
-    if not path.is_file():
-        partial = path.with_suffix(f".{os.getpid()}.tmp")
-        partial.write_text(text)
-        os.replace(partial, path)
-    return path
+    return write_temp_urdf(root, "grasplab_panda_hand")
 
 
 def _joint_index(client: BulletClient, body: int) -> dict[str, int]:
