@@ -320,7 +320,6 @@ def render(
     return rgb, depth, body
 
 
-
 def render_segmented(
     client: BulletClient,
     bodies: list[int],
