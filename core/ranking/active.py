@@ -11,10 +11,11 @@ one among the ``top_k`` best-scored unlabeled candidates are here:
 - :func:`suggest_next` (``suggested`` here, by margin): the one whose score is closest
   to a rank neighbour's.
 
-``benchmarks/bench_label_efficiency.py`` measured both against the best unlabeled
-(greedy) and random order on the sim-labeled ``make model`` scenes (docs/label_efficiency.md):
-disagreement was at least the margin rule's NDCG@10 and top-1 success from 40 labels on,
-so the browser uses it. Neither beat random order there (the table says so).
+``benchmarks/bench_label_efficiency.py`` measured them, a ``mixed`` order (disagreement
+and random in turn), the best unlabeled (greedy) and random order on a dense sim-labeled
+pool of the ``make model`` scenes (docs/label_efficiency.md): disagreement was at least
+the margin rule's NDCG@10 from 40 labels on, so the browser uses it; no order beat random
+order beyond its noise (disagreement is worse below 40 labels and level from 160).
 """
 
 from __future__ import annotations
