@@ -45,6 +45,17 @@ def wait_idle(app, timeout: float = IDLE_TIMEOUT_S) -> None:
     raise AssertionError("the session did not apply the keys in time")
 
 
+def wait_for_events(db: Path, count: int, timeout: float = IDLE_TIMEOUT_S) -> None:
+    """Until the store holds at least ``count`` events (a loaded page may send its last keys
+    seconds after the session last went idle); times out quietly, the comparison then fails."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        with LabelStore(db, create=False) as store:
+            if store.count_events() >= count:
+                return
+        time.sleep(0.2)
+
+
 def test_fast_hotkeys_in_the_browser_give_the_slow_typists_events(page, tmp_path: Path) -> None:
     keys = key_sequence(seed=13)[:N_BROWSER_KEYS]
     assert {"Undo", "Redo"} <= set(keys)
@@ -66,7 +77,8 @@ def test_fast_hotkeys_in_the_browser_give_the_slow_typists_events(page, tmp_path
         wait_idle(app)
         for key in keys:
             page.keyboard.press(KEYBOARD[key])  # no wait for the page or the server
-        wait_idle(app)
+        wait_for_events(tmp_path / "fast" / "labels.sqlite", len(slow_events))
+        wait_idle(app)  # and nothing more comes
     with LabelStore(tmp_path / "fast" / "labels.sqlite", create=False) as store:
         fast_events = [(e.action, e.key, e.value, e.labeler) for e in store.events()]
         fast_labels = store.current_labels(SCENE)
