@@ -38,7 +38,7 @@ from sim.objects import (
     random_rotation,
     settle,
 )
-from sim.scenegen import GRAVITY, SceneGenConfig, add_table, render_segmented
+from sim.scenegen import GRAVITY, SceneGenConfig, add_table, on_table_in_workspace, render_segmented
 
 if TYPE_CHECKING:
     from pybullet_utils.bullet_client import BulletClient
@@ -49,7 +49,6 @@ POSES = ("lying", "standing", "pile")
 DROP_CLEARANCE = 0.002  # m: a lying or standing ring starts this far above the table
 PILE_DROP_CLEARANCE = 0.005  # m: the first ring of a pile (sim.scenegen's DROP_CLEARANCE)
 PILE_LAYER_GAP = 0.01  # m between stacked drop positions (sim.scenegen's PILE_LAYER_GAP)
-SUNK_TOLERANCE = 0.004  # m below the table counts as fallen through (sim.scenegen's)
 LYING_MAX_TILT_DEG = 10.0  # a "lying" ring's axis may settle this far from vertical
 STANDING_MIN_TILT_DEG = 80.0  # a "standing" ring's axis must stay this close to horizontal
 MAX_RINGS = 12
@@ -266,13 +265,8 @@ def ring_axis(T_world_obj: npt.ArrayLike) -> npt.NDArray[np.float64]:
 
 def _rings_valid(client: BulletClient, bodies: list[int], config: AnnulusSceneConfig) -> bool:
     """On the table, inside the workspace, and still lying or standing when asked to."""
-    gen = config.scene
-    centre = np.asarray(gen.workspace_center)
     for body in bodies:
-        points = collision_vertices(client, body)
-        if points[:, 2].min() < gen.table_z - SUNK_TOLERANCE:
-            return False
-        if np.abs(points[:, :2].mean(axis=0) - centre).max() > gen.workspace_size / 2.0:
+        if not on_table_in_workspace(client, body, config.scene):
             return False
         tilt = math.degrees(math.acos(min(1.0, abs(float(ring_axis(base_link_pose(client, body))[2])))))
         if (config.pose == "lying" and tilt > LYING_MAX_TILT_DEG) or (config.pose == "standing" and tilt < STANDING_MIN_TILT_DEG):

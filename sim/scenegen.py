@@ -461,15 +461,18 @@ def _place_objects(
     return placed
 
 
+def on_table_in_workspace(client: BulletClient, body: int, config: SceneGenConfig) -> bool:
+    """The body has not sunk through the table and its centre lies inside the workspace."""
+    points = collision_vertices(client, body)
+    if points[:, 2].min() < config.table_z - SUNK_TOLERANCE:
+        return False
+    return bool(np.abs(points[:, :2].mean(axis=0) - np.asarray(config.workspace_center)).max() <= config.workspace_size / 2.0)
+
+
 def _layout_is_valid(client: BulletClient, bodies: list[int], config: SceneGenConfig) -> bool:
     """Objects on the table, inside the workspace, and (packed) not touching each other."""
-    center = np.asarray(config.workspace_center)
-    for body in bodies:
-        points = collision_vertices(client, body)
-        if points[:, 2].min() < config.table_z - SUNK_TOLERANCE:
-            return False
-        if np.abs(points[:, :2].mean(axis=0) - center).max() > config.workspace_size / 2.0:
-            return False
+    if not all(on_table_in_workspace(client, body, config) for body in bodies):
+        return False
     if config.kind == "packed":
         for i, a in enumerate(bodies):
             for b in bodies[i + 1 :]:
