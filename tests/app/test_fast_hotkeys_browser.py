@@ -18,6 +18,7 @@ import pytest
 from labeling.store import LabelStore
 from tests.app.raw_client import served_app
 from tests.app.test_label_order import SAMPLE, SCENE, idle, key_sequence, run_keys
+from tests.app.test_labeling import wait_events
 from tests.app.ui import LOAD_TIMEOUT_MS, goto, sign_in
 
 pytestmark = pytest.mark.browser
@@ -43,17 +44,6 @@ def wait_idle(app, timeout: float = IDLE_TIMEOUT_S) -> None:
             quiet_since = None
         time.sleep(0.1)
     raise AssertionError("the session did not apply the keys in time")
-
-
-def wait_for_events(db: Path, count: int, timeout: float = IDLE_TIMEOUT_S) -> None:
-    """Until the store holds at least ``count`` events (a loaded page may send its last keys
-    seconds after the session last went idle); times out quietly, the comparison then fails."""
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        with LabelStore(db, create=False) as store:
-            if store.count_events() >= count:
-                return
-        time.sleep(0.2)
 
 
 @pytest.mark.xfail(
@@ -83,7 +73,7 @@ def test_fast_hotkeys_in_the_browser_give_the_slow_typists_events(page, tmp_path
         wait_idle(app)
         for key in keys:
             page.keyboard.press(KEYBOARD[key])  # no wait for the page or the server
-        wait_for_events(tmp_path / "fast" / "labels.sqlite", len(slow_events))
+        wait_events(tmp_path / "fast" / "labels.sqlite", len(slow_events), IDLE_TIMEOUT_S)
         wait_idle(app)  # and nothing more comes
     with LabelStore(tmp_path / "fast" / "labels.sqlite", create=False) as store:
         fast_events = [(e.action, e.key, e.value, e.labeler) for e in store.events()]
