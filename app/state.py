@@ -7,6 +7,7 @@ masks from a state without changing it, so each rule is unit-tested without a br
 
 from __future__ import annotations
 
+import zlib
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -160,9 +161,9 @@ def rank_order(state: ClientState) -> npt.NDArray[np.intp]:
 
 
 def suggested_target(state: ClientState, scores: npt.NDArray[np.float64] | None = None) -> int | None:
-    """The candidate to label next by "suggested": among the ranker's top 10 unlabeled shown,
-    prefilter-OK candidates, the one the planner's heuristic (``grasps.quality``) ranks most
-    differently (:func:`core.ranking.active.most_disputed`).
+    """The candidate to label next by "suggested": among the shown, prefilter-OK candidates, the
+    k-center step of :func:`core.ranking.active.diverse_next` (the unlabeled one of the scene's
+    suggestion pool farthest in feature space from the labeled ones), seeded by the scene's name.
 
     Args:
         state: the client's state.
@@ -170,7 +171,7 @@ def suggested_target(state: ClientState, scores: npt.NDArray[np.float64] | None 
             session's own ranking (``grasps.scores``).
     """
     from core.grasps import Prefilter
-    from core.ranking.active import most_disputed
+    from core.ranking.active import diverse_next
 
     if state.grasps is None or len(state.grasps) == 0:
         return None
@@ -178,7 +179,8 @@ def suggested_target(state: ClientState, scores: npt.NDArray[np.float64] | None 
     mask = state.mask if len(state.mask) == len(grasps) else np.ones(len(grasps), dtype=bool)
     eligible = mask & (np.asarray(grasps.prefilter) == Prefilter.OK)
     ranker = grasps.scores if scores is None else scores
-    return most_disputed(ranker, grasps.quality, state.labels != UNLABELED, eligible)
+    seed = zlib.crc32((state.grasps_scene or "").encode())
+    return diverse_next(grasps.features, ranker, state.labels != UNLABELED, eligible, seed)
 
 
 def walk_order(state: ClientState) -> npt.NDArray[np.intp]:

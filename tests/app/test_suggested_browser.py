@@ -1,17 +1,18 @@
 """"After a label: suggested" end to end (issue 11 §4): a real in-process server and a raw websocket
-client; after each label the selection is the candidate the heuristic disputes most among the
-session's (then the live ranker's) top 10, and the live ranker refits after 10 labels without blocking labeling."""
+client; after each label the selection is the k-center pick of core.ranking.active.diverse_next on the
+session's (then the live ranker's) suggestion pool, and the live ranker refits after 10 labels without blocking labeling."""
 
 from __future__ import annotations
 
 import contextlib
+import zlib
 from pathlib import Path
 
 import numpy as np
 
 from app.colormap import UNLABELED
 from core.grasps import Prefilter
-from core.ranking.active import most_disputed
+from core.ranking.active import diverse_next
 from tests.app.raw_client import connect, run_async, served_app
 from tests.app.test_label_order import idle
 
@@ -20,13 +21,14 @@ SAMPLE = 200
 
 
 def expected_next(session, scores) -> int | None:
-    """The oracle: most_disputed against the heuristic on the session's arrays (shown, prefilter OK, unlabeled)."""
+    """The oracle: diverse_next on the session's arrays (shown, prefilter OK), seeded by the scene's name."""
     state = session.state
     eligible = state.mask & (state.grasps.prefilter == Prefilter.OK)
-    return most_disputed(scores, state.grasps.quality, state.labels != UNLABELED, eligible)
+    seed = zlib.crc32(state.grasps_scene.encode())
+    return diverse_next(state.grasps.features, scores, state.labels != UNLABELED, eligible, seed)
 
 
-def test_suggested_selects_the_most_disputed_then_follows_the_live_ranker(tmp_path: Path) -> None:
+def test_suggested_selects_the_diverse_pick_then_follows_the_live_ranker(tmp_path: Path) -> None:
     with served_app(tmp_path, SCENE, SAMPLE) as app:
         async def run() -> None:
             async with contextlib.AsyncExitStack() as stack:
