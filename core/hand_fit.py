@@ -146,7 +146,7 @@ def _regions(
 
 def _segment_min(values: np.ndarray, cand: np.ndarray, mask: np.ndarray, n: int) -> np.ndarray:
     out = np.full(n, np.inf)
-    np.minimum.at(out, cand[mask], values[mask])
+    np.minimum.at(out, cand.compress(mask), values.compress(mask))
     return out
 
 
@@ -182,11 +182,11 @@ def fit_hand(
     (finger_lo, finger_hi), (palm_lo, palm_hi) = _regions(half_min, shallow, deep, config)
     fingers = gather(index, T_base, finger_lo, finger_hi, FINGER_CELL)
     palm = gather(index, T_base, palm_lo, palm_hi, PALM_CELL)
-    # A point in a finger region and the palm region is owned once (by the finger region).
-    # Only owned pairs are kept: every point of the regions once per candidate.
-    palm_owned = palm.owned & ~inside_any(palm.xyz, palm.cand, finger_lo, finger_hi)
-    cand = np.concatenate([fingers.cand[fingers.owned], palm.cand[palm_owned]])
-    x, y, z_base = np.concatenate([fingers.xyz[:, fingers.owned], palm.xyz[:, palm_owned]], axis=1)
+    # A point in a finger region and the palm region is kept once (with the finger region):
+    # every point of the regions once per candidate.
+    palm_own = np.flatnonzero(~inside_any(palm.xyz, palm.cand, finger_lo, finger_hi))
+    cand = np.concatenate([fingers.cand, palm.cand.take(palm_own)])
+    x, y, z_base = np.concatenate([fingers.xyz, palm.xyz.take(palm_own, axis=1)], axis=1)
 
     palm_bottom = hand.tip_offset - hand.finger_depth
     finger_top = palm_bottom if palm_covers_fingers(hand, hand.max_width) else palm_bottom - config.pregrasp_distance
@@ -196,24 +196,25 @@ def fit_hand(
     in_palm_xy = (np.abs(x) <= 0.5 * px) & (ay <= 0.5 * py)
     # Points in a finger's path (across its width, beyond the narrowest opening), one slot
     # per candidate and side (2 n + 1 for +y, 2 n for -y), and the points under the palm.
-    path = np.flatnonzero((np.abs(x) <= 0.5 * hand.finger_width) & (ay >= half_min[cand]) & (y != 0))
-    path_slot = 2 * cand[path] + (y[path] > 0)
-    path_cand, path_ay, path_z = cand[path], ay[path], z_base[path]
+    path = np.flatnonzero((np.abs(x) <= 0.5 * hand.finger_width) & (ay >= half_min.take(cand)) & (y != 0))
+    path_cand = cand.take(path)
+    path_slot = 2 * path_cand + (y.take(path) > 0)
+    path_ay, path_z = ay.take(path), z_base.take(path)
     palm_rows = np.flatnonzero(in_palm_xy)
-    palm_cand, palm_z = cand[palm_rows], z_base[palm_rows]
+    palm_cand, palm_z = cand.take(palm_rows), z_base.take(palm_rows)
     half_open = np.empty((levels, n))
     nearest = np.empty((levels, 2, n))
     fits = np.empty((levels, n), dtype=bool)
     for k in range(levels):
-        z = path_z - depths[k][path_cand]
-        hit = (z >= finger_top) & (z <= hand.tip_offset)
+        z = path_z - depths[k].take(path_cand)
+        hit = np.flatnonzero((z >= finger_top) & (z <= hand.tip_offset))
         slots = np.full(2 * n, np.inf)
-        np.minimum.at(slots, path_slot[hit], path_ay[hit])
+        np.minimum.at(slots, path_slot.take(hit), path_ay.take(hit))
         nearest[k] = slots.reshape(n, 2).T  # row 0: the -y finger (contact 1), row 1: +y
         free = nearest[k].min(axis=0) - hand.finger_thickness - config.finger_clearance
         half_open[k] = np.minimum(half_max, free)
-        z = palm_z - depths[k][palm_cand]
-        palm_blocked = np.bincount(palm_cand[(z >= palm_top) & (z <= palm_bottom)], minlength=n) > 0
+        z = palm_z - depths[k].take(palm_cand)
+        palm_blocked = np.bincount(palm_cand.compress((z >= palm_top) & (z <= palm_bottom)), minlength=n) > 0
         fits[k] = (half_open[k] >= half_min - TINY) & ~palm_blocked
 
     chosen = np.where(fits.any(axis=0), np.argmax(fits, axis=0), 0)
@@ -224,22 +225,24 @@ def fit_hand(
 
     T = T_base.copy()
     T[:, :3, 3] += depth[:, None] * R[:, :, 2]
-    z_tcp = z_base - depth[cand]
-    half_c = half[cand]
+    z_tcp = z_base - depth.take(cand)
+    half_c = half.take(cand)
     # The volume at rest lies inside the enlarged one (each bound only moves outward), so
     # the points inside it are looked for among the enlarged volume's alone.
     in_fingers, in_palm = inside_hand((x, y, z_tcp), half_c, hand, config.pregrasp_distance, config.enlarge)
     near = np.flatnonzero(in_fingers | in_palm)
-    enlarged = np.bincount(cand[near], minlength=n).astype(np.int64)
+    cand_near = cand.take(near)
+    enlarged = np.bincount(cand_near, minlength=n).astype(np.int64)
     in_fingers, in_palm = inside_hand(
-        (x[near], y[near], z_tcp[near]), half_c[near], hand, config.pregrasp_distance
+        (x.take(near), y.take(near), z_tcp.take(near)), half_c.take(near), hand, config.pregrasp_distance
     )
-    swept = np.bincount(cand[near[in_fingers | in_palm]], minlength=n).astype(np.int64)
+    swept = np.bincount(cand_near.compress(in_fingers | in_palm), minlength=n).astype(np.int64)
 
     cap = config.margin_cap
     margin = np.minimum(nearest[chosen, :, rows] - (half[:, None] + hand.finger_thickness), cap)
-    gap = z_tcp[palm_rows] - palm_bottom
-    under_palm = z_tcp[palm_rows] >= palm_top
+    z_palm = z_tcp.take(palm_rows)
+    gap = z_palm - palm_bottom
+    under_palm = z_palm >= palm_top
     palm_margin = np.minimum(_segment_min(gap, palm_cand, under_palm, n), cap)
     return HandFit(
         T_world_grasp=T,

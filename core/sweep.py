@@ -229,19 +229,18 @@ def yaw_rotation(angle: float) -> npt.NDArray[np.float64]:
 class Gathered:
     """(candidate, point) pairs from :func:`gather`, with each pair's grasp-frame point.
 
+    Each point inside a candidate's boxes appears once for that candidate (counting a
+    candidate's pairs counts distinct points), and no other point does.
+
     Attributes:
         cand: (K,) candidate index.
         point: (K,) point index into the cloud.
         xyz: (3, K) the point in the candidate's grasp frame (rows x, y, z), m.
-        owned: (K,) True for exactly one pair per (candidate, point) among the points
-            inside the boxes searched (pairs of points outside every box are False);
-            counting owned pairs counts distinct points.
     """
 
     cand: npt.NDArray[np.intp]
     point: npt.NDArray[np.intp]
     xyz: npt.NDArray[np.float64]
-    owned: npt.NDArray[np.bool_]
 
     def __len__(self) -> int:
         return int(self.cand.shape[0])
@@ -296,15 +295,15 @@ def gather(
     hi: npt.NDArray[np.float64],
     cell: float,
 ) -> Gathered:
-    """Every (candidate, point) pair with the point possibly inside one of a candidate's boxes.
+    """Every (candidate, point) pair with the point inside one of the candidate's boxes, once.
 
     Each box is cut into a grid of cells of at most ``cell`` a side in the grasp
     frame. Candidates are grouped by yaw (``index.yaw_bins`` bins); in each group's
     turned cloud a cell's bounding box is covered by a cube (a Chebyshev ball), and
     cubes of about one size are answered together by one
-    ``cKDTree.sparse_distance_matrix`` call. A pair is *owned* when its point lies in
-    the cell that found it and in no earlier box of the candidate, so each point
-    inside the boxes is owned exactly once.
+    ``cKDTree.sparse_distance_matrix`` call. The exact tests then keep a pair when its
+    point lies in its box, in the cell that found it and in no earlier box of the
+    candidate, so each point inside the boxes is kept exactly once.
 
     Args:
         index: the cloud and its trees.
@@ -314,7 +313,7 @@ def gather(
         cell: largest cell side, m.
     """
     n, n_boxes = lo.shape[:2]
-    empty = Gathered(np.zeros(0, np.intp), np.zeros(0, np.intp), np.zeros((3, 0)), np.zeros(0, bool))
+    empty = Gathered(np.zeros(0, np.intp), np.zeros(0, np.intp), np.zeros((3, 0)))
     if n == 0 or len(index) == 0:
         return empty
     # Only points inside the world bounds of every box can be found: search those alone
@@ -363,23 +362,24 @@ def gather(
             )
             # The query's cube is the group's largest; each cell's own cube (its radius) already
             # holds every point of the cell, so the pairs beyond it are dropped before the exact
-            # tests (a cheap cut of the group's over-fetch; the owned pairs are the same).
+            # tests (a cheap cut of the group's over-fetch; the pairs kept at the end are the same).
             probe = pairs["i"]
-            mine = pairs["v"] <= radius[chosen][probe]
-            hit = chosen[probe[mine]]
-            cand_parts.append(cand[hit])
-            cell_parts.append(cell_id[hit])
-            box_parts.append(np.full(hit.shape[0], b, dtype=np.int8))
-            point_parts.append(pairs["j"][mine])
+            mine = np.flatnonzero(pairs["v"] <= radius[chosen].take(probe))
+            hit = chosen.take(probe.take(mine))
+            cand_parts.append(cand.take(hit))
+            cell_parts.append(cell_id.take(hit))
+            box_parts.append(np.full(hit.shape[0], b, dtype=np.intp))
+            point_parts.append(pairs["j"].take(mine))
     if not cand_parts:
         return empty
-    cand = np.concatenate(cand_parts).astype(np.intp)
+    cand = np.concatenate(cand_parts).astype(np.intp, copy=False)
     point = np.concatenate(point_parts)
     box = np.concatenate(box_parts)
     cell_id = np.concatenate(cell_parts)
     xyz = to_grasp_frames(index, T_world_grasp, cand, point)
     owned = _owned(xyz, cand, box, cell_id, lo, hi, grids)
-    return Gathered(cand, point if kept is None else kept[point], xyz, owned)
+    point = point.take(owned)
+    return Gathered(cand.take(owned), point if kept is None else kept.take(point), xyz.take(owned, axis=1))
 
 
 def world_bounds(
@@ -397,43 +397,58 @@ def world_bounds(
     return (world - reach)[real].min(axis=0) - TOLERANCE, (world + reach)[real].max(axis=0) + TOLERANCE
 
 
+def _overlapping(lo: np.ndarray, hi: np.ndarray, earlier: int, later: int) -> np.ndarray:
+    """(N,) whether box ``earlier`` and box ``later`` of each candidate share a point (boundaries included)."""
+    return ((lo[:, earlier] <= hi[:, later]) & (lo[:, later] <= hi[:, earlier])).all(axis=1)
+
+
 def _owned(
     xyz: np.ndarray, cand: np.ndarray, box: np.ndarray, cell_id: np.ndarray,
     lo: np.ndarray, hi: np.ndarray, grids: list[np.ndarray],
 ) -> np.ndarray:
-    """(K,) True where the pair's point is inside its box, in the cell that found it, and in no earlier box."""
+    """(K',) ascending indices of the pairs whose point is inside their box, in the cell that
+    found it, and in no earlier box of the candidate (each such point once per candidate)."""
     n_boxes = lo.shape[1]
-    flat = cand * n_boxes + box  # the pair's own box among the (N * B) boxes
+    flat = cand * n_boxes + box if n_boxes > 1 else cand  # the pair's own box among the (N * B) boxes
     lo_axes = [np.ascontiguousarray(lo[..., axis]).reshape(-1) for axis in range(3)]  # (N * B,) each
     hi_axes = [np.ascontiguousarray(hi[..., axis]).reshape(-1) for axis in range(3)]
     counts = np.stack(grids)  # (B, 3)
-    within = np.ones(cand.shape[0], dtype=bool)
-    for axis in range(3):
-        within &= (xyz[axis] >= lo_axes[axis][flat]) & (xyz[axis] <= hi_axes[axis][flat])
+    within = xyz[0] >= lo_axes[0].take(flat)
+    within &= xyz[0] <= hi_axes[0].take(flat)
+    for axis in (1, 2):
+        within &= xyz[axis] >= lo_axes[axis].take(flat)
+        within &= xyz[axis] <= hi_axes[axis].take(flat)
     rows = np.flatnonzero(within)
-    flat_rows, box_rows = flat[rows], box[rows]
-    own_cell = np.zeros(rows.shape[0], dtype=np.int64)
-    for axis in range(3):
-        if (counts[:, axis] == 1).all():
-            continue  # one cell along this axis: index 0
-        low, high = lo_axes[axis][flat_rows], hi_axes[axis][flat_rows]
-        count = counts[box_rows, axis]
-        step = np.maximum(high - low, TOLERANCE) / count
-        index_axis = np.minimum(((xyz[axis, rows] - low) / step).astype(np.int64), count - 1)
-        own_cell = own_cell * count + index_axis
-    keep = own_cell == cell_id[rows]
-    for earlier in range(n_boxes - 1):  # a point also inside an earlier box belongs to that one
-        later = rows[keep & (box_rows > earlier)]
-        if later.size == 0:
-            continue
-        inside = np.ones(later.shape[0], dtype=bool)
+    if (counts > 1).any():
+        flat_rows, box_rows = flat.take(rows), box.take(rows)
+        own_cell = np.zeros(rows.shape[0], dtype=np.int64)
         for axis in range(3):
-            value = xyz[axis, later]
-            inside &= (value >= lo[cand[later], earlier, axis]) & (value <= hi[cand[later], earlier, axis])
-        keep[np.searchsorted(rows, later[inside])] = False
-    owned = np.zeros(cand.shape[0], dtype=bool)
-    owned[rows[keep]] = True
-    return owned
+            if (counts[:, axis] == 1).all():
+                continue  # one cell along this axis: index 0
+            low, high = lo_axes[axis].take(flat_rows), hi_axes[axis].take(flat_rows)
+            count = counts[box_rows, axis]
+            step = np.maximum(high - low, TOLERANCE) / count
+            index_axis = np.minimum(((xyz[axis].take(rows) - low) / step).astype(np.int64), count - 1)
+            own_cell = own_cell * count + index_axis
+        rows = rows.take(np.flatnonzero(own_cell == cell_id.take(rows)))
+    # A point also inside an earlier box belongs to that one; only candidates whose boxes
+    # overlap can have such points.
+    for later_box in range(1, n_boxes):
+        for earlier in range(later_box):
+            overlap = _overlapping(lo, hi, earlier, later_box)
+            if not overlap.any():
+                continue
+            cand_rows = cand.take(rows)
+            suspects = np.flatnonzero((box.take(rows) == later_box) & overlap.take(cand_rows))
+            if suspects.size == 0:
+                continue
+            pairs, owner = rows.take(suspects), cand_rows.take(suspects)
+            inside = np.ones(pairs.shape[0], dtype=bool)
+            for axis in range(3):
+                value = xyz[axis].take(pairs)
+                inside &= (value >= lo[owner, earlier, axis]) & (value <= hi[owner, earlier, axis])
+            rows = np.delete(rows, suspects[inside])
+    return rows
 
 
 def to_grasp_frames(
@@ -444,12 +459,18 @@ def to_grasp_frames(
 ) -> npt.NDArray[np.float64]:
     """(3, K) cloud point ``point[k]`` in the grasp frame of candidate ``cand[k]`` (rows x, y, z), m."""
     out = np.zeros((3, cand.shape[0]))
-    delta = [index.column(a)[point] - np.ascontiguousarray(T_world_grasp[:, a, 3])[cand] for a in range(3)]
+    delta = [index.column(a).take(point) - np.ascontiguousarray(T_world_grasp[:, a, 3]).take(cand) for a in range(3)]
+    term = np.empty(cand.shape[0])
     for axis in range(3):
         for a in range(3):
             component = np.ascontiguousarray(T_world_grasp[:, a, axis])  # world component a of grasp axis
-            if np.any(component):  # top-down frames skip the zero components
-                out[axis] += delta[a] * component[cand]
+            if not np.any(component):
+                continue  # top-down frames skip the zero components
+            if (component == component[0]).all():  # one value for every frame (-1 for z of top-down ones)
+                np.multiply(delta[a], component[0], out=term)
+            else:
+                np.multiply(delta[a], component.take(cand), out=term)
+            out[axis] += term
     return out
 
 
@@ -533,5 +554,5 @@ def swept_point_counts(
     palm = gather(index, T_world_grasp, lo[:, 2:], hi[:, 2:], PALM_CELL)
     # A point inside a finger box and the palm box is counted once (with the fingers).
     in_fingers, _ = inside_hand(palm.xyz, 0.5 * opening[palm.cand], hand, pregrasp_distance, enlarge)
-    return (np.bincount(fingers.cand[fingers.owned], minlength=n)
-            + np.bincount(palm.cand[palm.owned & ~in_fingers], minlength=n)).astype(np.int64)
+    return (np.bincount(fingers.cand, minlength=n)
+            + np.bincount(palm.cand.take(np.flatnonzero(~in_fingers)), minlength=n)).astype(np.int64)

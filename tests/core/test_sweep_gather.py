@@ -25,7 +25,7 @@ def _brute_force(index: CloudIndex, T: np.ndarray, lo: np.ndarray, hi: np.ndarra
 @pytest.mark.parametrize("seed", range(4))
 @pytest.mark.parametrize("top_down", [True, False])
 @pytest.mark.parametrize("cell", [0.25, 0.02])  # one cell per box, and boxes cut into several cells
-def test_gather_owns_each_point_inside_a_candidates_boxes_exactly_once(seed: int, top_down: bool, cell: float) -> None:
+def test_gather_finds_each_point_inside_a_candidates_boxes_exactly_once(seed: int, top_down: bool, cell: float) -> None:
     rng = np.random.default_rng(seed)
     n = 30
     T = random_poses(rng, n, top_down, spread=0.06)
@@ -39,9 +39,9 @@ def test_gather_owns_each_point_inside_a_candidates_boxes_exactly_once(seed: int
     hi[:3, 1, 0] = lo[:3, 1, 0] - 0.01
     got = gather(index, T, lo, hi, cell)
 
-    owned = list(zip(got.cand[got.owned].tolist(), got.point[got.owned].tolist()))
+    owned = list(zip(got.cand.tolist(), got.point.tolist()))
     expected = _brute_force(index, T, lo, hi)
-    assert len(owned) == len(set(owned)), "a point is owned twice by one candidate"
+    assert len(owned) == len(set(owned)), "a point is gathered twice for one candidate"
     assert set(owned) == expected
     assert len(expected) > 100
     # The gathered grasp-frame points are the cloud's, transformed exactly as to_grasp_frames does.
