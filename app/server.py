@@ -52,6 +52,10 @@ class GraspLabApp:
         self._sessions_lock = threading.Lock()
         self.server = viser.ViserServer(host=config.host, port=config.port, label="GraspLab", verbose=False)
         self.server.gui.configure_theme(control_width="large", show_share_button=False)
+        # Nothing in the scene casts a shadow, but viser's default light renders three shadow cascades
+        # every frame: in software WebGL (SwiftShader, remote viewers without a GPU) that is half of
+        # each frame's cost. The picture is the same without them.
+        self.server.scene.configure_default_lights(enabled=True, cast_shadow=False)
 
         @self.server.on_client_connect
         def _(client: viser.ClientHandle) -> None:
