@@ -389,8 +389,8 @@ def world_bounds(
     R = T_world_grasp[:, :3, :3]
     centre = 0.5 * (lo + hi)  # (N, B, 3) grasp frame
     half = 0.5 * np.maximum(hi - lo, 0.0)
-    world = T_world_grasp[:, None, :3, 3] + np.einsum("nij,nbj->nbi", R, centre)
-    reach = np.einsum("nij,nbj->nbi", np.abs(R), half)
+    world = T_world_grasp[:, None, :3, 3] + _rotate(R, centre)  # the bounds need not be exact to the ulp:
+    reach = _rotate(np.abs(R), half)  # TOLERANCE covers the rounding, the exact tests come later
     real = (hi >= lo).all(axis=2)
     if not real.any():
         return np.full(3, np.inf), np.full(3, -np.inf)

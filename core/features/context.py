@@ -18,8 +18,10 @@ from core.features.config import FeatureConfig
 from core.scene import Scene, cam_to_world, pixels_to_cam
 
 # Measured on a 640x480 cloud (benchmarks/bench_features.py): leaves of 256 points
-# make the batched sphere counts about twice as fast as scipy's default of 16.
-TREE_LEAFSIZE = 256
+# make the batched sphere counts about twice as fast as scipy's default of 16, and 64
+# about 12 % faster again (30,000 sphere counts on pile_000, packed_001 and single_002,
+# issue 11). The leaf size changes the work, never the counts.
+TREE_LEAFSIZE = 64
 # ITU-R BT.601 luma weights for the intensity image.
 LUMA_WEIGHTS = (0.299, 0.587, 0.114)
 
