@@ -138,7 +138,7 @@ class Session:
             unlocked=not gate.required,
         )
         self._lock = threading.RLock()
-        self._queue: queue.SimpleQueue[object] = queue.SimpleQueue()
+        self._queue: queue.Queue[object] = queue.Queue()  # its unfinished_tasks counts items queued or being applied
         self._pending = 0  # client intents queued and not yet applied
         self._pending_lock = threading.Lock()
         self._closed = False
@@ -148,6 +148,7 @@ class Session:
         self._resume_saved_at = 0.0
         self._resume_timer: threading.Timer | None = None
         self._drawn: np.ndarray | None = None  # (N,) bool, the glyphs drawn
+        self._plot_key: str | None = None  # the selection whose plots are due; one callback queued for it
         self._presenting = False  # this client presented when last told
         self.labeling = LabelingPanel(client, self.dispatch, token_box=gate.required)
         self.scene_panel = ScenePanel(client, self.dispatch, services.catalog.names(), services.default_scene)
@@ -217,9 +218,17 @@ class Session:
             with self._lock:
                 if self._closed:
                     return
-                self._apply(item)
-                if self._resume_dirty and self._queue.empty():
-                    self._idle_resume()
+                try:
+                    self._apply(item)
+                    if self._resume_dirty and self._queue.empty():
+                        self._idle_resume()
+                finally:
+                    self._queue.task_done()
+
+    def idle(self) -> bool:
+        """Nothing is queued and nothing is being applied (an item taken off the queue counts
+        until it has been applied)."""
+        return self._queue.unfinished_tasks == 0
 
     def _apply(self, item: object) -> None:
         title = TITLES.get(type(item), "Could not do that")  # type: ignore[arg-type]
@@ -709,15 +718,24 @@ class Session:
         if share:
             self._share_view()
         self.services.prefetch(name, grasps, [str(grasps.keys[k]) for k in likely_next(state)])
-        self._later(lambda: self._plots_for(key))
+        if self._plot_key is None:
+            self._later(self._send_plots)
+        self._plot_key = key
 
-    def _plots_for(self, key: str) -> None:
-        """Send the plots of ``key`` if it is still the selection (and they are not shown yet)."""
-        state = self.state
-        if selected_key(state) != key or self.inspector.plotted_key == key or state.grasps_scene is None:
+    def _send_plots(self) -> None:
+        """Send the plots of the last selection once the queue is idle (and they are not shown yet).
+
+        Only one such callback is ever queued: it goes back behind whatever is waiting, so
+        each turn lets the waiting items through. (One callback per selection livelocked:
+        after a burst that selected the same candidate twice, two copies each saw the other
+        in the queue and put themselves back, forever, on a full core.)
+        """
+        if not self._queue.empty():  # more items are waiting: plot once they are done
+            self._later(self._send_plots)
             return
-        if not self._queue.empty():  # more intents are waiting: plot once they are done
-            self._later(lambda: self._plots_for(key))
+        key, self._plot_key = self._plot_key, None
+        state = self.state
+        if key is None or selected_key(state) != key or self.inspector.plotted_key == key or state.grasps_scene is None:
             return
         self.inspector.show_plots(key, self.services.figures(state.grasps_scene, state.grasps, key))
         self.client.flush()
