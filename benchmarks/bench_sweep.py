@@ -11,8 +11,9 @@ On a shipped pile (``pile_000`` by default), for a seeded sample of 10,000 pairs
 2. the hand fit (``core.hand_fit.fit_hand``: depth, opening and the check);
 3. a whole 10,000-pair plan after the per-scene preparation: the 42 features, the
    hand fit, the clearance features, the prefilter and the heuristic ranking with
-   the rank order (``grasps_for_pairs`` + ``GraspSet.order``; target <= 0.35 s), and
-   ``plan`` end to end.
+   the rank order (``grasps_for_pairs`` + ``GraspSet.order``; target <= 0.35 s), against
+   the same plan with the features and the fit one after the other (no thread), the
+   42 features alone, and ``plan`` end to end.
 
 Wall times are the best of a few runs; CPU times (all threads, the least of the same
 runs) are printed beside them because the machine is shared. Prints os.cpu_count() and the load.
@@ -30,8 +31,9 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from core.candidates import detect_edge_points, sample_indices, top_down_poses
-from core.features import contact_table, prepare_context
+from core.features import contact_table, pair_features, prepare_context
 from core.hand_fit import fit_hand
+from core.planners import edge_pairs
 from core.planners.edge_pairs import (
     PlannerConfig,
     filtered_depth,
@@ -148,11 +150,23 @@ def main(scene_name: str = DEFAULT_SCENE) -> None:
         return grasps, grasps.order()
 
     t_plan, cpu_plan, (grasps, _) = best_of(whole)
+    t_features, cpu_features, _ = best_of(lambda: pair_features(context, contacts, si, sj, config.gripper))
+    threshold = edge_pairs.PARALLEL_MIN_PAIRS
+    edge_pairs.PARALLEL_MIN_PAIRS = 10**9  # the same plan with the features and the fit one after the other
+    try:
+        t_serial, cpu_serial, (serial, _) = best_of(whole)
+    finally:
+        edge_pairs.PARALLEL_MIN_PAIRS = threshold
+    assert np.array_equal(serial.features, grasps.features) and np.array_equal(serial.width, grasps.width)
     t_full, cpu_full, _ = best_of(lambda: plan(scene, config, seed=0), repeats=3)
     codes, n = np.unique(grasps.prefilter, return_counts=True)
     print("\n3) 10,000-pair plan: 42 features + hand fit + clearance + prefilter + heuristic rank")
     print(f"   after the per-scene preparation                  {t_plan:7.3f} s  (CPU {cpu_plan:.3f} s; "
           f"target <= {TARGET_PLAN_SECONDS} s: {'met' if t_plan <= TARGET_PLAN_SECONDS else 'MISSED'})")
+    print(f"   the same, features and fit one after the other   {t_serial:7.3f} s  (CPU {cpu_serial:.3f} s) "
+          f"-> the thread: {t_serial / t_plan:4.2f}x")
+    print(f"   of which the 42 features alone                   {t_features:7.3f} s  (CPU {cpu_features:.3f} s); "
+          f"the hand fit alone: 2) above")
     print(f"   plan() end to end (filter, edges, all-pair prefilter, the above)  {t_full:7.3f} s  (CPU {cpu_full:.3f} s)")
     print("   prefilter codes: " + ", ".join(f"{int(c)}: {k}" for c, k in zip(codes, n)))
     print(f"\nos.cpu_count() = {os.cpu_count()}, load average at the end = {os.getloadavg()[0]:.2f}")
