@@ -1,4 +1,10 @@
-"""Browser fixtures: one headless Chromium per test session, a fresh context per test."""
+"""Browser fixtures: one headless Chromium per test session, a fresh context per test.
+
+Every page draws its 3D canvas at half resolution (viser's ``?fixedDpr=0.5``): SwiftShader
+renders on the CPU, and at full resolution an idle page's frames took a core of this 2-core
+machine from the server under test. The panels are laid out at full size; only the WebGL
+backbuffer is smaller, so pixel checks still see every object and glyph colour.
+"""
 
 from __future__ import annotations
 
@@ -8,6 +14,31 @@ import pytest
 
 from tests.app.browser import CHROMIUM_ARGS, chromium_path
 
+CANVAS_DPR = 0.5
+# Adds viser's fixedDpr search parameter before the page's scripts read it (they read it once).
+FIXED_DPR_SCRIPT = f"""(() => {{
+  const url = new URL(window.location.href);
+  if (url.protocol.startsWith("http") && !url.searchParams.has("fixedDpr")) {{
+    url.searchParams.set("fixedDpr", "{CANVAS_DPR}");
+    window.history.replaceState(window.history.state, "", url);
+  }}
+}})();"""
+
+
+class HalfResolutionBrowser:
+    """The session's Chromium; each new context draws its 3D canvases at ``CANVAS_DPR``."""
+
+    def __init__(self, browser) -> None:
+        self._browser = browser
+
+    def new_context(self, **kwargs):
+        context = self._browser.new_context(**kwargs)
+        context.add_init_script(FIXED_DPR_SCRIPT)
+        return context
+
+    def __getattr__(self, name: str):
+        return getattr(self._browser, name)
+
 
 @pytest.fixture(scope="session")
 def browser() -> Iterator[object]:
@@ -16,7 +47,7 @@ def browser() -> Iterator[object]:
     with sync_playwright() as playwright:
         browser = playwright.chromium.launch(executable_path=chromium_path(), args=CHROMIUM_ARGS, headless=True)
         try:
-            yield browser
+            yield HalfResolutionBrowser(browser)
         finally:
             browser.close()
 

@@ -113,8 +113,7 @@ def test_typed_numbers_say_what_they_did(page, server, ranked_keys) -> None:
     low = text_input(page, "Range min")
     page.wait_for_function("() => [...document.querySelectorAll('input')].some(i => /^0\\.0\\d+/.test(i.value))",
                            timeout=LOAD_TIMEOUT_MS)  # the thumbs' values are in the boxes
-    grasps_width = [float(v) for v in input_values(page) if re.fullmatch(r"0\.\d+", v)]
-    lo, hi = min(grasps_width), max(grasps_width)
+    lo, hi = float(low.input_value()), float(text_input(page, "Range max").input_value())
     low.fill(f"{(lo + hi) / 2:.4f}")
     low.press("Enter")
     page.wait_for_function(
