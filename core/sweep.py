@@ -329,6 +329,7 @@ def gather(
     R_turned = np.matmul(turns[yaw_bin].transpose(0, 2, 1), R)  # Rz(-a) R
     size = np.maximum(hi - lo, 0.0)
     grids = [np.maximum(np.ceil(size[:, b].max(axis=0) / cell - 1e-9).astype(np.int64), 1) for b in range(n_boxes)]
+    multi_cell = any((grid > 1).any() for grid in grids)  # else every cell id is 0
     cand_parts, point_parts, box_parts, cell_parts = [], [], [], []
     for b in range(n_boxes):
         cand, cell_id, world, half = _probes(index, R, origin, lo[:, b], hi[:, b], grids[b])
@@ -365,17 +366,19 @@ def gather(
             # tests (a cheap cut of the group's over-fetch; the pairs kept at the end are the same).
             probe = pairs["i"]
             mine = np.flatnonzero(pairs["v"] <= radius[chosen].take(probe))
-            hit = chosen.take(probe.take(mine))
-            cand_parts.append(cand.take(hit))
-            cell_parts.append(cell_id.take(hit))
-            box_parts.append(np.full(hit.shape[0], b, dtype=np.intp))
+            probe = probe.take(mine)
+            cand_parts.append(cand.take(chosen).take(probe))
+            if multi_cell:
+                cell_parts.append(cell_id.take(chosen).take(probe))
+            if n_boxes > 1:
+                box_parts.append(np.full(probe.shape[0], b, dtype=np.intp))
             point_parts.append(pairs["j"].take(mine))
     if not cand_parts:
         return empty
     cand = np.concatenate(cand_parts).astype(np.intp, copy=False)
     point = np.concatenate(point_parts)
-    box = np.concatenate(box_parts)
-    cell_id = np.concatenate(cell_parts)
+    box = np.concatenate(box_parts) if n_boxes > 1 else np.zeros(cand.shape[0], dtype=np.intp)
+    cell_id = np.concatenate(cell_parts) if multi_cell else None
     xyz = to_grasp_frames(index, T_world_grasp, cand, point)
     owned = _owned(xyz, cand, box, cell_id, lo, hi, grids)
     point = point.take(owned)
@@ -403,11 +406,12 @@ def _overlapping(lo: np.ndarray, hi: np.ndarray, earlier: int, later: int) -> np
 
 
 def _owned(
-    xyz: np.ndarray, cand: np.ndarray, box: np.ndarray, cell_id: np.ndarray,
+    xyz: np.ndarray, cand: np.ndarray, box: np.ndarray, cell_id: np.ndarray | None,
     lo: np.ndarray, hi: np.ndarray, grids: list[np.ndarray],
 ) -> np.ndarray:
     """(K',) ascending indices of the pairs whose point is inside their box, in the cell that
-    found it, and in no earlier box of the candidate (each such point once per candidate)."""
+    found it, and in no earlier box of the candidate (each such point once per candidate).
+    ``cell_id`` None: every box is one cell."""
     n_boxes = lo.shape[1]
     flat = cand * n_boxes + box if n_boxes > 1 else cand  # the pair's own box among the (N * B) boxes
     lo_axes = [np.ascontiguousarray(lo[..., axis]).reshape(-1) for axis in range(3)]  # (N * B,) each
@@ -419,7 +423,7 @@ def _owned(
         within &= xyz[axis] >= lo_axes[axis].take(flat)
         within &= xyz[axis] <= hi_axes[axis].take(flat)
     rows = np.flatnonzero(within)
-    if (counts > 1).any():
+    if cell_id is not None:
         flat_rows, box_rows = flat.take(rows), box.take(rows)
         own_cell = np.zeros(rows.shape[0], dtype=np.int64)
         for axis in range(3):
