@@ -75,8 +75,12 @@ class RawViserClient:
             for message in decode_frame(data):
                 self._read(message)
 
-    async def wait_until(self, predicate, timeout: float = 120.0, poll: float = 0.2) -> None:
-        """Keep reading the server's frames (as a browser would) until ``predicate()`` holds."""
+    async def wait_until(self, predicate, timeout: float = 300.0, poll: float = 0.2) -> None:
+        """Keep reading the server's frames (as a browser would) until ``predicate()`` holds.
+
+        The time-out only bounds a failure: with ``make test``'s two workers on a loaded 2-core
+        machine a dozen re-plans and notices took over 120 s.
+        """
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
             if predicate():
