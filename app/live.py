@@ -1,7 +1,7 @@
 """The live ranker: an NDCGRankSVM refitted in the background after every N labels (issue 11 §4).
 
-The browser's "After a label: suggested" asks it which candidate to label next
-(:func:`core.ranking.active.suggest_next` on its scores). Labeling never waits for a
+The browser's "After a label: suggested" takes its scores to choose the scene's suggestion
+pool, in which :func:`core.ranking.active.diverse_next` picks the candidate to label next. Labeling never waits for a
 fit: every ``every``-th label starts one on a daemon thread, on every human and sim
 label in the store (as the Train button trains); a label that arrives while a fit runs
 asks for one more fit after it. Until the first fit succeeds, the session's own ranker
