@@ -136,15 +136,20 @@ def test_values_outside_the_offer_are_refused_and_state_kept(app: GraspLabApp, t
             client, session = await connect(app, stack, url)
             state = session.state
             n = len(client.notifications)
+            # Each refused value gets its notice before the next is typed: typed planner values are
+            # checked (with a notice) when Re-plan applies them (issue 13 §5), so a Re-plan waits
+            # for the notice of the one before it, as a person reading the notices would.
+            notices = n
             for label, value in (
-                # Typed planner values are checked (with a notice) when Re-plan applies them (issue 13 §5).
                 ("Scene", str(outside)), ("Scene", "/etc"), ("Scene", "../single_001"), ("Sample size", 10**9),
                 ("Re-plan", True), ("Sample size", 1), ("Re-plan", True), ("Seed", -1), ("Re-plan", True),
                 ("Colour by", "nonsense"), ("Show", "everything"),
                 ("Top N (0 = all)", 10**6), ("Order", "random"), ("Hole fill", "magic"), ("Speed", "100x"),
             ):
                 await client.update(label, value)
-            await client.wait_until(lambda: len(client.notifications) >= n + 12)
+                if label not in ("Sample size", "Seed"):  # typed boxes: their notice comes with Re-plan
+                    notices += 1
+                    await client.wait_until(lambda want=notices: len(client.notifications) >= want)
             await client.collect(1.0)
             assert (state.scene_name, state.sample_size, state.seed, state.color_by) == (SCENE, SAMPLE, 0, "score")
             assert (state.filters.labels, state.filters.top_n, state.order, state.speed) == ("all", 0, "score", "1x")
