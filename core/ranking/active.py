@@ -33,10 +33,11 @@ from collections.abc import Sequence
 import numpy as np
 import numpy.typing as npt
 
+from core.ranking.base import MIN_FEATURE_SCALE
+
 SUGGEST_TOP_K = 10  # NDCG@10's cut-off (seed 001 §3.5)
 POOL_TOP = 45  # the suggestion pool: the ranker's best eligible candidates ...
 POOL_SPREAD = 15  # ... and seeded draws of the others; the benchmark pool's make-up (docs/label_efficiency.md)
-MIN_FEATURE_SCALE = 1e-12  # a feature whose spread over the pool is below this is left out of the distances
 STRATEGIES = ("suggested", "disagree", "margin", "committee", "mixed", "greedy", "random")
 
 
