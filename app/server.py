@@ -7,6 +7,7 @@ pool) lives in ``Services``; events between sessions go through the ``Hub``.
 from __future__ import annotations
 
 import logging
+import signal
 import threading
 import time
 
@@ -92,14 +93,27 @@ class GraspLabApp:
         return self.server.get_port()
 
     def close(self) -> None:
+        """Close every session (each writes where its labeler left off), then the server and the store."""
+        with self._sessions_lock:
+            sessions, self.sessions = list(self.sessions.values()), {}
+        for session in sessions:
+            self.hub.unsubscribe(session.client_id)
+            session.close()
         self.server.stop()
         self.services.close()
 
     def serve_forever(self) -> None:
-        """Block until interrupted."""
+        """Block until interrupted (Ctrl-C, or SIGTERM from a service manager or `kill`)."""
         logger.info("GraspLab serving on http://%s:%d", self.config.host, self.port)
+        if threading.current_thread() is threading.main_thread():
+            signal.signal(signal.SIGTERM, _interrupt)
         try:
             while True:
                 time.sleep(3600.0)
         finally:
             self.close()
+
+
+def _interrupt(_signum: int, _frame: object) -> None:
+    """SIGTERM stops the server as Ctrl-C does, so the sessions and the store close cleanly."""
+    raise SystemExit(0)  # a stop that was asked for

@@ -57,3 +57,37 @@ def test_scene_switches_replace_nodes_and_disconnect_frees_session(app: GraspLab
     while app.sessions and time.monotonic() < deadline:
         time.sleep(0.1)
     assert not app.sessions, "the session of a closed client is still held"
+
+
+def test_sigterm_keeps_where_the_labeler_left_off(tmp_path: Path) -> None:
+    """`kill` (SIGTERM, as a service manager or the test harness stops a server) is a clean stop:
+    the server exits 0 and a connected labeler's last selection is in the store, although the
+    session writes it only when idle and at most every half second."""
+    import signal
+
+    from labeling.store import LabelStore
+    from tests.app.browser import running_server
+
+    db = tmp_path / "labels.sqlite"
+    shown: list[str] = []
+    with running_server("--scene", SCENES[0], "--sample", "200", "--max-points", "3000", "--db", str(db)) as (url, process):
+
+        async def run() -> None:
+            async with RawViserClient(url) as client:
+                await client.wait_until(lambda: any(text.startswith("showing ") for text in client.contents.values()))
+                await client.update("Your name", "ada")
+                await client.update("Start labeling", True)
+                key_box = client.components["Key"]
+                for _ in range(3):  # three selections in quick succession: the last is not written yet
+                    before = client.values.get(key_box)
+                    await client.trigger("Next candidate")
+                    await client.wait_until(lambda before=before: client.values.get(key_box) not in (None, "", before))
+                shown.append(str(client.values[key_box]))
+                process.send_signal(signal.SIGTERM)  # while the client is still connected
+                process.wait(timeout=60)
+
+        run_async(run)
+        assert process.returncode == 0
+    with LabelStore(db, create=False) as store:
+        resume = store.load_resume("ada")
+    assert resume is not None and resume.selected_key == shown[0]
