@@ -96,6 +96,17 @@ class Replan(Intent):
     seed: object = None
 
 
+@dataclass(frozen=True)
+class TypePlanner(Intent):
+    """The Sample size or Seed box changed: the texts of both boxes, not yet applied.
+
+    The line under Re-plan echoes them, so the page shows what the server will plan at.
+    """
+
+    sample_size: object = None
+    seed: object = None
+
+
 # ---------------------------------------------------------------- colour, filters, selection (view)
 
 

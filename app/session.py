@@ -458,6 +458,11 @@ class Session:
         self.state.pending_key = selected_key(self.state) if self.state.pending_key is None else self.state.pending_key
         self._plan()
 
+    def on_type_planner(self, intent: i.TypePlanner) -> None:
+        """Echo the typed sample size and seed under Re-plan (a refused value: no echo; Re-plan says why)."""
+        self.require(Permission.VIEW, "Planner settings")
+        self.inspection.render_plan_note(self.state, self._replan_wanted(i.Replan(intent.sample_size, intent.seed)))
+
     def _replan_wanted(self, intent: i.Replan) -> tuple[int, int] | None:
         """The (sample size, seed) a Re-plan asks for, or None when a typed value is refused."""
         try:

@@ -179,7 +179,7 @@ def count_line(shown: int, total: int) -> str:
 
 def plan_note(
     sample_size: int, seed: int, server: tuple[int, int], asked: tuple[int, int] | None, labeler: str | None,
-    labels_joined: bool = True,
+    labels_joined: bool = True, typed: tuple[int, int] | None = None,
 ) -> str:
     """Why the planner ran at this sample size and seed, for the line under Re-plan.
 
@@ -191,6 +191,8 @@ def plan_note(
             was restored from where they left off (issue 13 §1).
         labels_joined: the plan carries every labeled candidate of the scene, also those
             the sample missed (the edge-pair planner).
+        typed: the (sample size, seed) in the boxes as the server has them, when they differ
+            from the shown plan's: the note says Re-plan will plan at them.
     """
     settings = f"Sample {sample_size:,} · seed {seed}"
     if (sample_size, seed) == server:
@@ -204,4 +206,6 @@ def plan_note(
     text = f"{settings}: {why}."
     if labels_joined:
         text += " Labeled candidates the sample missed are added to it: every label shows."
+    if typed is not None and typed != (sample_size, seed):
+        text += f"  \n**Typed: sample {typed[0]:,} · seed {typed[1]}.** Re-plan (or Enter) plans at them."
     return text

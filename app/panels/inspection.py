@@ -146,6 +146,8 @@ class InspectionPanel:
 
         on_submit(planner_form, dispatch, replan)
         on_press(gui_replan, dispatch, replan)
+        on_value(gui_sample, dispatch, lambda v: intents.TypePlanner(v, gui_seed.value))
+        on_value(gui_seed, dispatch, lambda v: intents.TypePlanner(gui_sample.value, v))
         on_value(gui_ranker, dispatch, lambda v: intents.SetRanker(v))
         on_value(gui_planner, dispatch, lambda v: intents.SetPlanner(v))
         on_value(gui_color_by, dispatch, lambda v: intents.SetColorBy(v))
@@ -171,8 +173,12 @@ class InspectionPanel:
         show_options(self.gui.gui_ranker, rankers, state.ranker)
         show(self.gui.gui_planner, state.planner)
         self.gui.gui_picking_order.content = state.picking_order
+        self.render_plan_note(state)
+
+    def render_plan_note(self, state: ClientState, typed: tuple[int, int] | None = None) -> None:
+        """The line under Re-plan: why the plan is at its settings, and what is typed (if it differs)."""
         labeler = None if state.labeler is None else md_text(state.labeler)
-        note = plan_note(state.sample_size, state.seed, self._server_settings, self._asked, labeler)
+        note = plan_note(state.sample_size, state.seed, self._server_settings, self._asked, labeler, typed=typed)
         self.gui.gui_plan_note.content = note if uses_edge_pairs(state.planner) else ""  # others have no sample
 
     def render_options(self, state: ClientState, range_bounds: tuple[float, float]) -> None:

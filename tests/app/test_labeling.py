@@ -14,9 +14,10 @@ from tests.app.ui import (
     LOAD_TIMEOUT_MS,
     choose,
     click,
+    fill,
     input_values,
     sign_in,
-    text_input,
+    submit,
     view_only,
     wait_for_input_value,
 )
@@ -129,8 +130,8 @@ def test_read_only_client_is_refused(browser, tmp_path: Path) -> None:
             assert page.get_by_role("button", name="2 Perfect").is_disabled()
             with LabelStore(db, create=False) as store:
                 assert store.count_events() == 0
-            text_input(page, "Token").fill("s3cret")
-            text_input(page, "Token").press("Enter")
+            fill(page, "Token", "s3cret")
+            submit(page, "Token")
             page.get_by_text("labeling as eve").first.wait_for(timeout=LOAD_TIMEOUT_MS)
             press(page, "2")
             wait_events(db, 1)

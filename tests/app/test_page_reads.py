@@ -17,9 +17,11 @@ from tests.app.ui import (
     choose,
     click,
     count_line,
+    fill,
     input_values,
     open_page,
     ranked_keys_of,
+    submit,
     text_input,
     wait_for_count,
     wait_for_input_value,
@@ -96,17 +98,15 @@ def test_typed_numbers_say_what_they_did(page, server, ranked_keys) -> None:
     url, _ = server
     total = len(ranked_keys)
     open_page(page, url, total)
-    sample = text_input(page, "Sample size")
-    sample.fill("abc")
-    sample.press("Enter")
+    fill(page, "Sample size", "abc")
+    submit(page, "Sample size")
     notice(page, "'abc' is not a number; nothing changed")
     wait_for_input_value(page, str(SAMPLE))  # the box shows the value kept
-    sample.fill("-5")
+    fill(page, "Sample size", "-5")
     click(page, "Re-plan")
     notice(page, f"-5 is outside the allowed range 10..200,000; kept {SAMPLE}")
-    top_n = text_input(page, "Top N (0 = all)")
-    top_n.fill("-3")
-    top_n.press("Enter")
+    fill(page, "Top N (0 = all)", "-3")
+    submit(page, "Top N (0 = all)")
     notice(page, "Top N: -3 is outside the allowed range 0..500; kept 0")
     wait_for_count(page, total, total)
     choose(page, "Range on", "dist_3d_euclidean")
@@ -114,16 +114,16 @@ def test_typed_numbers_say_what_they_did(page, server, ranked_keys) -> None:
     page.wait_for_function("() => [...document.querySelectorAll('input')].some(i => /^0\\.0\\d+/.test(i.value))",
                            timeout=LOAD_TIMEOUT_MS)  # the thumbs' values are in the boxes
     lo, hi = float(low.input_value()), float(text_input(page, "Range max").input_value())
-    low.fill(f"{(lo + hi) / 2:.4f}")
-    low.press("Enter")
+    fill(page, "Range min", f"{(lo + hi) / 2:.4f}")
+    submit(page, "Range min")
     page.wait_for_function(
         "t => /showing [\\d,]+ of/.test(document.body.innerText) && !document.body.innerText.includes(`showing ${t} of ${t}`)",
         arg=f"{total:,}", timeout=LOAD_TIMEOUT_MS,
     )
     shown, all_ = count_line(page)
     assert all_ == total and 0 < shown < total
-    low.fill("5")
-    low.press("Enter")
+    fill(page, "Range min", "5")
+    submit(page, "Range min")
     notice(page, "Range min: 5 is outside the allowed range")
 
 
@@ -131,9 +131,8 @@ def test_selection_rules_and_an_empty_view(page, server, ranked_keys) -> None:
     url, _ = server
     total = len(ranked_keys)
     open_page(page, url, total)
-    top_n = text_input(page, "Top N (0 = all)")
-    top_n.fill("1")
-    top_n.press("Enter")
+    fill(page, "Top N (0 = all)", "1")
+    submit(page, "Top N (0 = all)")
     wait_for_count(page, 1, total)
     click(page, "Next")
     wait_for_input_value(page, ranked_keys[0])
@@ -154,13 +153,13 @@ def test_sign_in_asks_for_the_token_and_says_wrong_token(page) -> None:
     with running_server(*SERVE_ARGS, "--labeling-token", "s3cret") as (url, _):
         page.goto(url)
         notice(page, "This server needs a labeling token")
-        text_input(page, "Your name").fill("eve", timeout=LOAD_TIMEOUT_MS)
-        text_input(page, "Labeling token").fill("guess")
+        fill(page, "Your name", "eve")
+        fill(page, "Labeling token", "guess")
         click(page, "Start labeling")
         notice(page, "Wrong token")
         page.get_by_text("read-only").first.wait_for(timeout=LOAD_TIMEOUT_MS)
-        text_input(page, "Token").fill("s3cret")
-        text_input(page, "Token").press("Enter")
+        fill(page, "Token", "s3cret")
+        submit(page, "Token")
         page.get_by_text("labeling as eve").first.wait_for(timeout=LOAD_TIMEOUT_MS)
 
 

@@ -34,3 +34,10 @@ def test_typed_settings_read_as_the_server_reads_them() -> None:
     assert typed_settings("1e3", "0") == (1_000, 0)
     assert typed_settings("abc", "0") is None
     assert typed_settings("10", "1.5") is None
+
+
+def test_typed_settings_that_differ_are_echoed() -> None:
+    typed = plan_note(10_000, 0, SERVER, None, "ada", typed=(1_000, 3))
+    assert typed.startswith("Sample 10,000 · seed 0: the server's settings")
+    assert typed.endswith("**Typed: sample 1,000 · seed 3.** Re-plan (or Enter) plans at them.")
+    assert plan_note(10_000, 0, SERVER, None, "ada", typed=(10_000, 0)) == plan_note(10_000, 0, SERVER, None, "ada")

@@ -20,10 +20,10 @@ from tests.app.browser import running_server
 from tests.app.ui import (
     LOAD_TIMEOUT_MS,
     click,
+    fill,
     goto,
     input_values,
     new_page,
-    text_input,
     wait_for_input_value,
 )
 
@@ -48,8 +48,8 @@ def text_shown(page, text: str) -> None:
 
 
 def sign_in_with_token(page, name: str, token: str) -> None:
-    text_input(page, "Your name").fill(name, timeout=LOAD_TIMEOUT_MS)
-    text_input(page, "Labeling token").fill(token)
+    fill(page, "Your name", name)
+    fill(page, "Labeling token", token)
     click(page, "Start labeling")
     page.get_by_text(f"labeling as {name}").first.wait_for(timeout=LOAD_TIMEOUT_MS)
 
@@ -72,8 +72,12 @@ def test_labels_at_a_smaller_sample_show_after_the_readme_restart(browser, tmp_p
             goto(page, url)
             sign_in_with_token(page, "ada", token)
             text_shown(page, "Sample 10,000 · seed 0: the server's settings")
-            text_input(page, "Sample size").fill(f"{LABELING_SAMPLE:,}")
-            text_input(page, "Seed").fill(str(LABELING_SEED))
+            # The line under Re-plan echoes what the server has in the boxes (ui.SETTLE_MS says
+            # why a typed value can fail to reach it).
+            fill(page, "Sample size", f"{LABELING_SAMPLE:,}")
+            text_shown(page, f"Typed: sample {LABELING_SAMPLE:,} · seed 0.")
+            fill(page, "Seed", str(LABELING_SEED))
+            text_shown(page, f"Typed: sample {LABELING_SAMPLE:,} · seed {LABELING_SEED}.")
             click(page, "Re-plan")
             text_shown(page, f"showing {LABELING_SAMPLE:,} of {LABELING_SAMPLE:,}")
             text_shown(page, f"Sample {LABELING_SAMPLE:,} · seed {LABELING_SEED}: your Re-plan.")

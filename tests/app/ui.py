@@ -11,6 +11,12 @@ import numpy as np
 # seconds and its sign-in modal can take minutes to arrive. A timeout only bounds a failure.
 LOAD_TIMEOUT_MS = 300_000
 POLL_MS = 250  # page.wait_for_function polls on a timer, not on animation frames
+# The viser client sends every widget's update (a typed text, a click, Enter in a form) through
+# one 50 ms throttle that keeps only the newest message: two inputs to different widgets within
+# one window lose the first (a typed seed, then Re-plan: the plan ran at the old seed). A timer of
+# the page's own that is due after the throttle's has fired after it, so each input helper here
+# waits for one before it returns.
+SETTLE_MS = 120
 COUNT_RE = re.compile(r"showing ([\d,]+) of ([\d,]+)")
 
 
@@ -29,10 +35,16 @@ def canvas_pixels(page) -> np.ndarray:
     return np.asarray(Image.open(io.BytesIO(png)).convert("RGB"))
 
 
+def settle(page) -> None:
+    """Return once the viser client has sent every input given to it so far (see SETTLE_MS)."""
+    page.evaluate("ms => new Promise(done => setTimeout(done, ms))", SETTLE_MS)
+
+
 def choose(page, label: str, option: str) -> None:
     """Pick ``option`` in the viser dropdown labelled ``label``."""
     page.get_by_label(label, exact=True).first.click()
     page.get_by_role("option", name=option, exact=True).click()
+    settle(page)
 
 
 def click(page, name: str) -> None:
@@ -50,6 +62,7 @@ def click(page, name: str) -> None:
     button.wait_for(state="visible", timeout=LOAD_TIMEOUT_MS)
     expect(button).to_be_enabled(timeout=LOAD_TIMEOUT_MS)
     button.dispatch_event("click")
+    settle(page)
 
 
 def count_line(page) -> tuple[int, int]:
@@ -99,9 +112,21 @@ def text_input(page, label: str):
     return row_label.locator("xpath=../../following-sibling::div//input").first
 
 
+def fill(page, label: str, text: str) -> None:
+    """Type ``text`` into the viser text box labelled ``label`` (and let the client send it)."""
+    text_input(page, label).fill(text, timeout=LOAD_TIMEOUT_MS)
+    settle(page)
+
+
+def submit(page, label: str) -> None:
+    """Press Enter in the viser text box labelled ``label`` (its form's submit)."""
+    text_input(page, label).press("Enter")
+    settle(page)
+
+
 def fill_key(page, key: str) -> None:
     """Type a key into the selection panel's Key box."""
-    text_input(page, "Key").fill(key)
+    fill(page, "Key", key)
 
 
 def view_only(page) -> None:
@@ -111,7 +136,7 @@ def view_only(page) -> None:
 
 def sign_in(page, name: str) -> None:
     """Answer the sign-in modal with a labeler name."""
-    text_input(page, "Your name").fill(name, timeout=LOAD_TIMEOUT_MS)
+    fill(page, "Your name", name)
     click(page, "Start labeling")
     page.get_by_role("button", name="Switch labeler", exact=True).wait_for(timeout=LOAD_TIMEOUT_MS)
     wait_for_input_value(page, name)
