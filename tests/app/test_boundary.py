@@ -96,7 +96,8 @@ def test_every_write_intent_is_refused_read_only_and_allowed_unlocked(app: Grasp
             await eve.wait_until(lambda: eve_session.state.selected is not None)
             for kind, label, value in WRITE_ACTIONS:
                 await send_action(eve, kind, label, value)
-            await eve.wait_until(lambda: sum("refused" in body for _, body in eve.notifications) >= 14)
+            await eve.wait_until(lambda: sum("refused" in body for _, body in eve.notifications) >= 14 and any(
+                body.startswith("Adjust on the hand camera refused") for _, body in eve.notifications))  # the last
             await eve.collect(2.0)
             assert store_rows(db) == (0, [])  # no label, no registration, no resume: nothing written
             assert app.hub.presenter is None
