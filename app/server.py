@@ -57,6 +57,10 @@ class GraspLabApp:
         # every frame: in software WebGL (SwiftShader, remote viewers without a GPU) that is half of
         # each frame's cost. The picture is the same without them.
         self.server.scene.configure_default_lights(enabled=True, cast_shadow=False)
+        # Nor is there anything shiny: without the environment map the meshes (the hand, the arm) are lit by
+        # the default lights alone, and in software WebGL a frame with the selected hand costs a third as
+        # much (idle page: 1.7 s instead of 4.5-6 s of CPU per 5 s).
+        self.server.scene.configure_environment_map(None)
 
         @self.server.on_client_connect
         def _(client: viser.ClientHandle) -> None:
