@@ -8,15 +8,20 @@ On a shipped pile (``pile_000`` by default), for a seeded sample of 10,000 pairs
    loops measured in the same run on a subset and scaled: (a) every cloud point
    transformed into each grasp frame and tested against the boxes, (b) a cKDTree
    ball around each candidate, then the box test; both must give the same counts;
-2. the hand fit (``core.hand_fit.fit_hand``: depth, opening and the check);
+2. the hand fit (``core.hand_fit.fit_hand``: depth, opening and the check), in two
+   threads (``workers=2``) against one;
 3. a whole 10,000-pair plan after the per-scene preparation: the 42 features, the
    hand fit, the clearance features, the prefilter and the heuristic ranking with
-   the rank order (``grasps_for_pairs`` + ``GraspSet.order``; target <= 0.35 s), against
-   the same plan with the features and the fit one after the other (no thread), the
-   42 features alone, and ``plan`` end to end.
+   the rank order (``grasps_for_pairs`` + ``GraspSet.order``; target <= 0.35 s), as
+   ``plan`` runs it (the features in a thread beside the hand fit in two), against
+   the layout it replaces (the features beside the fit in one thread) and the plan
+   with everything one after the other, all in the same run; the 42 features alone;
+   and ``plan`` end to end. Every layout gives the same candidates (asserted).
 
 Wall times are the best of a few runs; CPU times (all threads, the least of the same
-runs) are printed beside them because the machine is shared. Prints os.cpu_count() and the load.
+runs) are printed beside them because the machine is shared. Variants compared with
+each other run in turns (one of each per round), so a change of the machine's load
+during the run falls on all of them. Prints os.cpu_count() and the load.
 
 Run: ``.venv/bin/python benchmarks/bench_sweep.py [SCENE]``.
 """
@@ -26,6 +31,7 @@ from __future__ import annotations
 import os
 import sys
 import time
+from functools import partial
 
 import numpy as np
 from scipy.spatial import cKDTree
@@ -51,18 +57,30 @@ LOOP_SUBSET = 400  # candidates the Python loops run on (then scaled to SAMPLE)
 TARGET_CHECK_SECONDS = 0.2
 TARGET_PLAN_SECONDS = 0.35
 REPEATS = 5  # best of
+PLAN_REPEATS = 9  # best of, for the plan layouts (the figure of the target)
+
+
+def timed(function) -> tuple[float, float, object]:
+    """Wall time, CPU time (all threads) and result of one run."""
+    start, cpu = time.perf_counter(), time.process_time()
+    result = function()
+    return time.perf_counter() - start, time.process_time() - cpu, result
 
 
 def best_of(function, repeats: int = REPEATS) -> tuple[float, float, object]:
     """Best wall time, the least CPU time of the runs (on a loaded machine the two are
     often different runs), and the last result."""
-    best, best_cpu, result = np.inf, np.inf, None
+    return in_turns({"only": function}, repeats)["only"]
+
+
+def in_turns(functions: dict[str, object], repeats: int = REPEATS) -> dict[str, tuple[float, float, object]]:
+    """:func:`best_of` for several functions run in turns (one of each per round)."""
+    best = {name: (np.inf, np.inf, None) for name in functions}
     for _ in range(repeats):
-        start, cpu = time.perf_counter(), time.process_time()
-        result = function()
-        best = min(best, time.perf_counter() - start)
-        best_cpu = min(best_cpu, time.process_time() - cpu)
-    return best, best_cpu, result
+        for name, function in functions.items():
+            wall, cpu, result = timed(function)
+            best[name] = (min(best[name][0], wall), min(best[name][1], cpu), result)
+    return best
 
 
 def loop_all_points(points: np.ndarray, T: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
@@ -112,9 +130,12 @@ def main(scene_name: str = DEFAULT_SCENE) -> None:
           f"cloud {len(cloud):,} points (stride {config.sweep.cloud_stride}; built in {t_cloud * 1000:.1f} ms)")
 
     hand = config.sweep.hand
-    t_fit, cpu_fit, fit = best_of(
-        lambda: fit_hand(CloudIndex(cloud.points), T_base, contacts_world, context.table_z, config.sweep)
-    )
+    def fit_with(workers: int):  # a fresh index each run: its trees are built in the time
+        return fit_hand(CloudIndex(cloud.points), T_base, contacts_world, context.table_z, config.sweep, workers=workers)
+
+    fits = in_turns({workers: partial(fit_with, workers) for workers in (1, edge_pairs.FIT_WORKERS)})
+    (t_fit1, cpu_fit1, fit), (t_fit, cpu_fit, fit_split) = fits[1], fits[edge_pairs.FIT_WORKERS]
+    assert all(np.array_equal(getattr(fit, f), getattr(fit_split, f)) for f in ("T_world_grasp", "opening", "swept_points"))
     T, opening = fit.T_world_grasp, fit.opening
 
     def check():
@@ -143,28 +164,45 @@ def main(scene_name: str = DEFAULT_SCENE) -> None:
     print(f"   loop (b) per candidate, cKDTree ball, scaled      {t_loop_b:7.3f} s  -> {t_loop_b / t_check:6.1f}x")
     print(f"   (loops timed on {LOOP_SUBSET} candidates; same counts as the vectorised check)")
 
-    print(f"\n2) hand fit (depth, opening, check, margins)          {t_fit:7.3f} s  (CPU {cpu_fit:.3f} s)")
+    print(f"\n2) hand fit (depth, opening, check, margins), in {edge_pairs.FIT_WORKERS} threads  {t_fit:7.3f} s  "
+          f"(CPU {cpu_fit:.3f} s)")
+    print(f"   the same in one thread                           {t_fit1:7.3f} s  (CPU {cpu_fit1:.3f} s) "
+          f"-> {t_fit1 / t_fit:4.2f}x")
 
-    def whole():
-        grasps = grasps_for_pairs(context, contacts, si, sj, config)
-        return grasps, grasps.order()
+    def whole(fit_workers: int = edge_pairs.FIT_WORKERS, min_pairs: int = edge_pairs.PARALLEL_MIN_PAIRS):
+        saved = edge_pairs.FIT_WORKERS, edge_pairs.PARALLEL_MIN_PAIRS
+        edge_pairs.FIT_WORKERS, edge_pairs.PARALLEL_MIN_PAIRS = fit_workers, min_pairs
+        try:
+            grasps = grasps_for_pairs(context, contacts, si, sj, config)
+            return grasps, grasps.order()
+        finally:
+            edge_pairs.FIT_WORKERS, edge_pairs.PARALLEL_MIN_PAIRS = saved
 
-    t_plan, cpu_plan, (grasps, _) = best_of(whole)
+    load_before = os.getloadavg()[0]
+    plans = in_turns({
+        "plan": whole,
+        "fit in one thread": partial(whole, fit_workers=1),  # the layout before this one
+        "serial": partial(whole, min_pairs=10**9),  # the features, then the fit, one thread
+    }, PLAN_REPEATS)
+    load_after = os.getloadavg()[0]
+    t_plan, cpu_plan, (grasps, order) = plans["plan"]
+    t_one, cpu_one, (one, one_order) = plans["fit in one thread"]
+    t_serial, cpu_serial, (serial, serial_order) = plans["serial"]
+    for other, other_order in ((one, one_order), (serial, serial_order)):
+        assert np.array_equal(other.features, grasps.features) and np.array_equal(other.width, grasps.width)
+        assert np.array_equal(other.T_world_grasp, grasps.T_world_grasp) and np.array_equal(other_order, order)
     t_features, cpu_features, _ = best_of(lambda: pair_features(context, contacts, si, sj, config.gripper))
-    threshold = edge_pairs.PARALLEL_MIN_PAIRS
-    edge_pairs.PARALLEL_MIN_PAIRS = 10**9  # the same plan with the features and the fit one after the other
-    try:
-        t_serial, cpu_serial, (serial, _) = best_of(whole)
-    finally:
-        edge_pairs.PARALLEL_MIN_PAIRS = threshold
-    assert np.array_equal(serial.features, grasps.features) and np.array_equal(serial.width, grasps.width)
     t_full, cpu_full, _ = best_of(lambda: plan(scene, config, seed=0), repeats=3)
     codes, n = np.unique(grasps.prefilter, return_counts=True)
-    print("\n3) 10,000-pair plan: 42 features + hand fit + clearance + prefilter + heuristic rank")
+    print(f"\n3) 10,000-pair plan: 42 features + hand fit + clearance + prefilter + heuristic rank "
+          f"(best of {PLAN_REPEATS}, in turns; load {load_before:.2f} -> {load_after:.2f})")
     print(f"   after the per-scene preparation                  {t_plan:7.3f} s  (CPU {cpu_plan:.3f} s; "
           f"target <= {TARGET_PLAN_SECONDS} s: {'met' if t_plan <= TARGET_PLAN_SECONDS else 'MISSED'})")
-    print(f"   the same, features and fit one after the other   {t_serial:7.3f} s  (CPU {cpu_serial:.3f} s) "
-          f"-> the thread: {t_serial / t_plan:4.2f}x")
+    print(f"     (the features in a thread beside the hand fit in {edge_pairs.FIT_WORKERS})")
+    print(f"   the layout it replaces: the fit in one thread    {t_one:7.3f} s  (CPU {cpu_one:.3f} s) "
+          f"-> {t_one / t_plan:4.2f}x")
+    print(f"   everything one after the other                   {t_serial:7.3f} s  (CPU {cpu_serial:.3f} s) "
+          f"-> {t_serial / t_plan:4.2f}x")
     print(f"   of which the 42 features alone                   {t_features:7.3f} s  (CPU {cpu_features:.3f} s); "
           f"the hand fit alone: 2) above")
     print(f"   plan() end to end (filter, edges, all-pair prefilter, the above)  {t_full:7.3f} s  (CPU {cpu_full:.3f} s)")

@@ -19,12 +19,19 @@ For each candidate (a top-down pose at the contacts' midpoint):
    swept volume (:mod:`core.sweep`) and the clearance figures are reported.
 
 Everything is vectorised over candidates: one KD-tree gather of every candidate's
-region of interest, then numpy reductions per depth.
+region of interest, then numpy reductions per depth. The candidates can be split
+across threads (``workers``; the KD-tree queries and the large numpy operations
+release the GIL): the parts search one cut cloud and share its trees, and are joined
+in candidate order, so the result is the same bit for bit.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import threading
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, fields
+from functools import partial
+from typing import Any, TypeVar
 
 import numpy as np
 import numpy.typing as npt
@@ -38,9 +45,11 @@ from core.sweep import (
     inside_any,
     inside_hand,
     palm_covers_fingers,
+    world_bounds,
 )
 
 TINY = 1e-9  # m, below any length that matters
+Result = TypeVar("Result")
 
 
 @dataclass(frozen=True)
@@ -72,6 +81,13 @@ class HandFit:
     def collides(self) -> npt.NDArray[np.bool_]:
         """(N,) True where the approach meets cloud points."""
         return self.swept_points > 0
+
+    @classmethod
+    def concat(cls, parts: Sequence[HandFit]) -> HandFit:
+        """The fits of several groups of candidates, one after the other."""
+        if len(parts) == 1:
+            return parts[0]
+        return cls(**{f.name: np.concatenate([getattr(part, f.name) for part in parts]) for f in fields(cls)})
 
 
 def depth_range(
@@ -156,6 +172,7 @@ def fit_hand(
     contacts_world: npt.NDArray[np.float64],
     table_z: float,
     config: SweepConfig | None = None,
+    workers: int = 1,
 ) -> HandFit:
     """Choose each candidate's depth and opening and check its approach (module docstring).
 
@@ -165,8 +182,14 @@ def fit_hand(
         contacts_world: (N, k, 3) the contacts, m.
         table_z: the table plane's height, m.
         config: the hand and the rules.
+        workers: threads the candidates are split across (every ``workers``-th to one
+            part; the parts share the cut cloud and its trees, and their results go back
+            to candidate order); every candidate's fit depends on it alone, so the result
+            is the same for any number.
     """
     config = config or SweepConfig()
+    if workers < 1:
+        raise ValueError(f"fit_hand: workers must be >= 1, got {workers}")
     hand = config.hand
     T_base = np.asarray(T_base, dtype=np.float64).reshape(-1, 4, 4)
     n = T_base.shape[0]
@@ -178,10 +201,87 @@ def fit_hand(
     levels = config.depth_levels
     steps = np.linspace(0.0, 1.0, levels) if levels > 1 else np.zeros(1)
     depths = deep[None, :] - steps[:, None] * (deep - shallow)[None, :]  # (L, N), deepest first
+    fingers, palm = _regions(half_min, shallow, deep, config)
+    # The cloud is cut to the regions' bounds once, so that every part searches the same
+    # sub-clouds and trees (each built once, by the first part that needs it).
+    finger_cloud = index.within(*world_bounds(T_base, *fingers))[0] if n else index
+    palm_cloud = index.within(*world_bounds(T_base, *palm))[0] if n else index
+    # Every workers-th candidate to each part: neighbours in pair order share a contact and so
+    # a region of the scene, so the parts get about equal work.
+    picks = [np.arange(k, n, workers) for k in range(min(workers, max(n, 1)))]
+    parts = [
+        partial(
+            _fit_part, finger_cloud, palm_cloud, T_base[rows], half_min[rows], depths[:, rows],
+            (fingers[0][rows], fingers[1][rows]), (palm[0][rows], palm[1][rows]), config,
+        )
+        for rows in picks
+    ]
+    fit = HandFit.concat(run_parts(parts))
+    if len(picks) == 1:
+        return fit
+    order = np.argsort(np.concatenate(picks), kind="stable")  # back to candidate order
+    return HandFit(**{f.name: getattr(fit, f.name)[order] for f in fields(HandFit)})
 
-    (finger_lo, finger_hi), (palm_lo, palm_hi) = _regions(half_min, shallow, deep, config)
-    fingers = gather(index, T_base, finger_lo, finger_hi, FINGER_CELL)
-    palm = gather(index, T_base, palm_lo, palm_hi, PALM_CELL)
+
+def run_parts(parts: Sequence[Callable[[], Result]]) -> list[Result]:
+    """``[part() for part in parts]``, each but the last in a thread of its own (the last runs
+    here); the results in the parts' order. The first exception, in part order, is raised
+    after every thread has ended. A thread per call (no pool) keeps forked processes safe."""
+    if len(parts) == 1:
+        return [parts[0]()]
+    results: list[Any] = [None] * len(parts)
+    errors: list[BaseException | None] = [None] * len(parts)
+
+    def run(k: int) -> None:
+        try:
+            results[k] = parts[k]()
+        except BaseException as exc:  # re-raised in the caller's thread
+            errors[k] = exc
+
+    threads = [threading.Thread(target=run, args=(k,), name=f"hand-fit-{k}", daemon=True) for k in range(len(parts) - 1)]
+    for thread in threads:
+        thread.start()
+    try:
+        run(len(parts) - 1)
+    finally:
+        for thread in threads:
+            thread.join()
+    for error in errors:
+        if error is not None:
+            raise error
+    return results
+
+
+def _fit_part(
+    finger_cloud: CloudIndex,
+    palm_cloud: CloudIndex,
+    T_base: npt.NDArray[np.float64],
+    half_min: npt.NDArray[np.float64],
+    depths: npt.NDArray[np.float64],
+    finger_box: tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]],
+    palm_box: tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]],
+    config: SweepConfig,
+) -> HandFit:
+    """The fit of some candidates (:func:`fit_hand`), from their geometry.
+
+    Args:
+        finger_cloud, palm_cloud: the cloud cut to (at least) the bounds of the finger and
+            the palm regions.
+        T_base: (n, 4, 4) poses at the contacts' midpoint.
+        half_min: (n,) the narrowest half opening, m.
+        depths: (L, n) the depths tried, deepest first, m.
+        finger_box: (n, 2, 3) lo and hi of the finger regions (base frames), m.
+        palm_box: (n, 1, 3) lo and hi of the palm region, m.
+        config: the hand and the rules.
+    """
+    hand = config.hand
+    n = T_base.shape[0]
+    R = T_base[:, :3, :3]
+    half_max = 0.5 * hand.max_width
+    levels = depths.shape[0]
+    (finger_lo, finger_hi), (palm_lo, palm_hi) = finger_box, palm_box
+    fingers = gather(finger_cloud, T_base, finger_lo, finger_hi, FINGER_CELL, narrow=False)
+    palm = gather(palm_cloud, T_base, palm_lo, palm_hi, PALM_CELL, narrow=False)
     # A point in a finger region and the palm region is kept once (with the finger region):
     # every point of the regions once per candidate.
     palm_own = np.flatnonzero(~inside_any(palm.xyz, palm.cand, finger_lo, finger_hi))
@@ -192,11 +292,11 @@ def fit_hand(
     finger_top = palm_bottom if palm_covers_fingers(hand, hand.max_width) else palm_bottom - config.pregrasp_distance
     px, py, pz = hand.palm_size
     palm_top = palm_bottom - pz - config.pregrasp_distance
-    ay = np.abs(y)
-    in_palm_xy = (np.abs(x) <= 0.5 * px) & (ay <= 0.5 * py)
+    ax, ay = np.abs(x), np.abs(y)
+    in_palm_xy = (ax <= 0.5 * px) & (ay <= 0.5 * py)
     # Points in a finger's path (across its width, beyond the narrowest opening), one slot
     # per candidate and side (2 n + 1 for +y, 2 n for -y), and the points under the palm.
-    path = np.flatnonzero((np.abs(x) <= 0.5 * hand.finger_width) & (ay >= half_min.take(cand)) & (y != 0))
+    path = np.flatnonzero((ax <= 0.5 * hand.finger_width) & (ay >= half_min.take(cand)) & (y != 0))
     path_cand = cand.take(path)
     path_slot = 2 * path_cand + (y.take(path) > 0)
     path_ay, path_z = ay.take(path), z_base.take(path)

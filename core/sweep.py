@@ -26,6 +26,7 @@ grasp frame with numpy, for all candidates together.
 
 from __future__ import annotations
 
+import threading
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -58,7 +59,9 @@ PALM_CELL = 0.250  # m, above the palm region's (about 70 x 215 x 215 mm)
 YAW_BINS = 6
 RADIUS_BIN = 1.5  # cube sizes within this ratio share one tree query (each cell then keeps its own)
 TOLERANCE = 1e-9  # m
-SCALE_RATIO = 1.4  # the trees' axis scales are whole powers of this (few distinct trees)
+# The trees' axis scales are whole powers of this (few distinct trees): 2 against 1.4 is about
+# 8 % less CPU on pile_000 and packed_000 (half the trees and queries outweigh looser cubes).
+SCALE_RATIO = 2.0
 # Leaf sizes of the cloud's trees and of each query's tree of cube centres: large cloud
 # leaves and small probe leaves are the cheapest dual traversal (measured on pile_000:
 # about 10 % less CPU than 16 and 16). They change the work, never the pairs found.
@@ -168,6 +171,8 @@ class CloudIndex:
     One tree per yaw bin: the cloud turned by ``-bin angle`` about world z, so that
     cells of grasp frames with about that yaw are nearly axis-aligned in it.
 
+    Safe to share between threads: each tree is built once, by the first that needs it.
+
     Attributes:
         points: (M, 3) float64 world points, m.
         lo, hi: (3,) the cloud's bounding box, m.
@@ -181,7 +186,9 @@ class CloudIndex:
             self.lo = self.hi = np.zeros(3)
         self.yaw_bins = int(yaw_bins)
         self._columns = tuple(np.ascontiguousarray(self.points[:, k]) for k in range(3))
-        self._trees: dict[tuple[int, float], cKDTree] = {}
+        self._trees: dict[tuple[int, tuple[float, float, float]], cKDTree] = {}
+        self._locks: dict[tuple, threading.Lock] = {}
+        self._guard = threading.Lock()
 
     def __len__(self) -> int:
         return int(self.points.shape[0])
@@ -189,6 +196,10 @@ class CloudIndex:
     def column(self, axis: int) -> npt.NDArray[np.float64]:
         """(M,) one coordinate of every point, contiguous."""
         return self._columns[axis]
+
+    def _lock(self, key: tuple) -> threading.Lock:
+        with self._guard:
+            return self._locks.setdefault(key, threading.Lock())
 
     def within(
         self, lo: npt.NDArray[np.float64], hi: npt.NDArray[np.float64]
@@ -212,10 +223,14 @@ class CloudIndex:
         """The KD-tree of the points turned by ``-bin_angle(yaw_bin)`` about world z, then each axis
         times ``scale`` (so that a box of about that aspect is a cube in the tree's space)."""
         key = (yaw_bin, scale)
-        if key not in self._trees:
-            turned = self.points @ yaw_rotation(self.bin_angle(yaw_bin))  # p @ Rz = Rz(-a) p
-            turned *= np.asarray(scale)
-            self._trees[key] = cKDTree(turned, leafsize=CLOUD_LEAF, balanced_tree=False, compact_nodes=False)
+        tree = self._trees.get(key)
+        if tree is not None:
+            return tree
+        with self._lock(("tree", key)):
+            if key not in self._trees:
+                turned = self.points @ yaw_rotation(self.bin_angle(yaw_bin))  # p @ Rz = Rz(-a) p
+                turned *= np.asarray(scale)
+                self._trees[key] = cKDTree(turned, leafsize=CLOUD_LEAF, balanced_tree=False, compact_nodes=False)
         return self._trees[key]
 
 
@@ -294,6 +309,7 @@ def gather(
     lo: npt.NDArray[np.float64],
     hi: npt.NDArray[np.float64],
     cell: float,
+    narrow: bool = True,
 ) -> Gathered:
     """Every (candidate, point) pair with the point inside one of the candidate's boxes, once.
 
@@ -311,6 +327,9 @@ def gather(
         lo, hi: (N, B, 3) boxes in each grasp frame, m; a box with hi < lo on any
             axis is empty.
         cell: largest cell side, m.
+        narrow: search only the points inside the world bounds of every box (a
+            sub-cloud with trees of its own); False searches ``index`` as it is (the
+            caller has cut it, e.g. once for several calls that then share its trees).
     """
     n, n_boxes = lo.shape[:2]
     empty = Gathered(np.zeros(0, np.intp), np.zeros(0, np.intp), np.zeros((3, 0)))
@@ -318,7 +337,7 @@ def gather(
         return empty
     # Only points inside the world bounds of every box can be found: search those alone
     # (above a table the hand never reaches, most of the cloud drops out here).
-    index, kept = index.within(*world_bounds(T_world_grasp, lo, hi))
+    index, kept = index.within(*world_bounds(T_world_grasp, lo, hi)) if narrow else (index, None)
     if len(index) == 0:
         return empty
     R = T_world_grasp[:, :3, :3]
@@ -397,7 +416,10 @@ def world_bounds(
     real = (hi >= lo).all(axis=2)
     if not real.any():
         return np.full(3, np.inf), np.full(3, -np.inf)
-    return (world - reach)[real].min(axis=0) - TOLERANCE, (world + reach)[real].max(axis=0) + TOLERANCE
+    lower, upper = world - reach, world + reach
+    if not real.all():
+        lower, upper = lower[real], upper[real]
+    return lower.reshape(-1, 3).min(axis=0) - TOLERANCE, upper.reshape(-1, 3).max(axis=0) + TOLERANCE
 
 
 def _overlapping(lo: np.ndarray, hi: np.ndarray, earlier: int, later: int) -> np.ndarray:
@@ -417,11 +439,16 @@ def _owned(
     lo_axes = [np.ascontiguousarray(lo[..., axis]).reshape(-1) for axis in range(3)]  # (N * B,) each
     hi_axes = [np.ascontiguousarray(hi[..., axis]).reshape(-1) for axis in range(3)]
     counts = np.stack(grids)  # (B, 3)
-    within = xyz[0] >= lo_axes[0].take(flat)
-    within &= xyz[0] <= hi_axes[0].take(flat)
+
+    def bound(values: np.ndarray) -> np.ndarray | np.float64:
+        """Each pair's bound; one value when every box has it (a finger's sides)."""
+        return values[0] if (values == values[0]).all() else values.take(flat)
+
+    within = xyz[0] >= bound(lo_axes[0])
+    within &= xyz[0] <= bound(hi_axes[0])
     for axis in (1, 2):
-        within &= xyz[axis] >= lo_axes[axis].take(flat)
-        within &= xyz[axis] <= hi_axes[axis].take(flat)
+        within &= xyz[axis] >= bound(lo_axes[axis])
+        within &= xyz[axis] <= bound(hi_axes[axis])
     rows = np.flatnonzero(within)
     if cell_id is not None:
         flat_rows, box_rows = flat.take(rows), box.take(rows)
@@ -461,20 +488,31 @@ def to_grasp_frames(
     cand: npt.NDArray[np.intp],
     point: npt.NDArray[np.intp],
 ) -> npt.NDArray[np.float64]:
-    """(3, K) cloud point ``point[k]`` in the grasp frame of candidate ``cand[k]`` (rows x, y, z), m."""
-    out = np.zeros((3, cand.shape[0]))
+    """(3, K) cloud point ``point[k]`` in the grasp frame of candidate ``cand[k]`` (rows x, y, z), m.
+
+    Row ``axis`` is the sum over world axes a (in order, those where some frame's
+    component is non-zero) of ``(point_a - origin_a) * R[a, axis]``.
+    """
+    out = np.empty((3, cand.shape[0]))
     delta = [index.column(a).take(point) - np.ascontiguousarray(T_world_grasp[:, a, 3]).take(cand) for a in range(3)]
     term = np.empty(cand.shape[0])
     for axis in range(3):
+        started = False
         for a in range(3):
             component = np.ascontiguousarray(T_world_grasp[:, a, axis])  # world component a of grasp axis
             if not np.any(component):
                 continue  # top-down frames skip the zero components
+            # The first term is written, the others added (0 + t is t: the same sum).
+            target = term if started else out[axis]
             if (component == component[0]).all():  # one value for every frame (-1 for z of top-down ones)
-                np.multiply(delta[a], component[0], out=term)
+                np.multiply(delta[a], component[0], out=target)
             else:
-                np.multiply(delta[a], component.take(cand), out=term)
-            out[axis] += term
+                np.multiply(delta[a], component.take(cand), out=target)
+            if started:
+                out[axis] += term
+            started = True
+        if not started:
+            out[axis] = 0.0
     return out
 
 

@@ -67,6 +67,9 @@ logger = logging.getLogger(__name__)
 
 PLANNER_NAME = "edge_pairs"
 PARALLEL_MIN_PAIRS = 2_000  # below this, a thread costs more than the overlap gains
+# Threads of the hand fit, beside the features' thread: the fit is the longer of the two, so
+# in two parts it ends with the features and both cores stay busy to the end (issue 11).
+FIT_WORKERS = 2
 FEATURE_CHUNK_SIZE = 50_000  # pairs per feature chunk: line profiles are (chunk, samples) arrays
 Progress = Callable[[float, str], None]
 # Progress fractions at the end of each stage (for GUI progress bars).
@@ -177,7 +180,8 @@ def side_by_side(first: Callable[[], Any], second: Callable[[], Any], parallel: 
     """``(first(), second())``, the first in a thread of its own while the second runs here.
 
     The 42 features and the hand fit are independent and both spend most of their time in
-    numpy and cKDTree code that releases the GIL, so on two cores they overlap. The results
+    numpy and cKDTree code that releases the GIL, so on two cores they overlap (the fit
+    splits itself across ``FIT_WORKERS`` threads too). The results
     are the same as running them one after the other. An exception in either is raised here.
     A thread per call (not a pool) keeps forked worker processes safe.
     """
@@ -200,6 +204,14 @@ def side_by_side(first: Callable[[], Any], second: Callable[[], Any], parallel: 
     if "error" in box:
         raise box["error"]
     return box["value"], other
+
+
+def _features_and_keys(
+    context: FeatureContext, contacts: ContactTable, i: npt.NDArray[np.intp], j: npt.NDArray[np.intp],
+    gripper: GripperSpec,
+) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.str_]]:
+    """(N, 42) features and (N,) keys of the pairs (i, j): the work of the features' thread."""
+    return pair_features(context, contacts, i, j, gripper), indexed_pair_keys(contacts.px, i, j)
 
 
 def grasps_for_pairs(
@@ -235,10 +247,14 @@ def grasps_for_pairs(
         cj = np.asarray(j[begin : begin + FEATURE_CHUNK_SIZE], dtype=np.intp)
         xyz1, xyz2 = contacts.xyz[ci], contacts.xyz[cj]
         contacts_world = np.stack([xyz1, xyz2], axis=1)
-        features, fit = side_by_side(
-            partial(pair_features, context, contacts, ci, cj, config.gripper),
-            partial(fit_hand, cloud, top_down_poses(xyz1, xyz2), contacts_world, context.table_z, config.sweep),
-            parallel=ci.shape[0] >= PARALLEL_MIN_PAIRS,
+        parallel = ci.shape[0] >= PARALLEL_MIN_PAIRS
+        (features, keys), fit = side_by_side(
+            partial(_features_and_keys, context, contacts, ci, cj, config.gripper),
+            partial(
+                fit_hand, cloud, top_down_poses(xyz1, xyz2), contacts_world, context.table_z, config.sweep,
+                workers=FIT_WORKERS if parallel else 1,
+            ),
+            parallel=parallel,
         )
         codes = prefilter_codes(
             features[:, _COL_WIDTH], features[:, _COL_HEIGHTS], features[:, _COL_SPHERES], 0.5 * (xyz1 + xyz2),
@@ -250,7 +266,7 @@ def grasps_for_pairs(
             GraspSet(
                 planner=PLANNER_NAME,
                 kind=config.gripper.kind,
-                keys=indexed_pair_keys(contacts.px, ci, cj),
+                keys=keys,
                 T_world_grasp=fit.T_world_grasp,
                 width=fit.opening,
                 contacts_world=contacts_world,

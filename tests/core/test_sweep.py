@@ -168,3 +168,103 @@ def test_the_fit_count_is_the_check_at_the_fitted_pose_and_opening(seed: int) ->
     np.testing.assert_array_equal(fit.enlarged_points, oracle_enlarged)
     assert np.all(fit.opening <= PANDA.max_width + 1e-12)
     assert fit.collides.any() and not fit.collides.all()
+
+
+# --------------------------------------------------------------------------- the fit in parts
+
+
+@pytest.fixture(scope="module")
+def pile_fit_inputs():
+    """The cloud, poses, contacts and table of a shipped pile's 10,000 sampled pairs, as the planner fits them."""
+    from core.candidates import detect_edge_points, sample_indices
+    from core.features import contact_table, prepare_context
+    from core.planners.edge_pairs import PlannerConfig, filtered_depth, scene_cloud, surviving_pairs
+    from core.scene_io import load_any
+
+    scene, config = load_any("pile_000"), PlannerConfig()
+    depth = filtered_depth(scene, config)
+    context = prepare_context(scene, depth, config.features)
+    contacts = contact_table(context, detect_edge_points(depth, scene.rgb, config.candidates))
+    i, j = surviving_pairs(contacts, context, config.candidates)
+    chosen = sample_indices(len(i), config.candidates.sample_size, seed=0)
+    xyz1, xyz2 = contacts.xyz[i[chosen]], contacts.xyz[j[chosen]]
+    cloud = scene_cloud(context, config.sweep.cloud_stride)
+    return cloud.points, top_down_poses(xyz1, xyz2), np.stack([xyz1, xyz2], axis=1), context.table_z, config.sweep
+
+
+def _fields(fit) -> dict[str, np.ndarray]:
+    from dataclasses import fields
+
+    return {f.name: getattr(fit, f.name) for f in fields(fit)}
+
+
+@pytest.mark.parametrize("workers", [2, 3])
+def test_a_fit_split_across_threads_is_the_single_part_fit_bit_for_bit(pile_fit_inputs, workers: int) -> None:
+    points, T, contacts, table_z, config = pile_fit_inputs
+    single = _fields(fit_hand(CloudIndex(points), T, contacts, table_z, config))
+    split = _fields(fit_hand(CloudIndex(points), T, contacts, table_z, config, workers=workers))
+    assert single["swept_points"].shape == (10_000,) and 0 < single["swept_points"].astype(bool).mean() < 1
+    for name, value in single.items():
+        assert split[name].dtype == value.dtype and split[name].tobytes() == value.tobytes(), name
+
+
+def test_each_candidates_fit_depends_on_it_alone(pile_fit_inputs) -> None:
+    points, T, contacts, table_z, config = pile_fit_inputs
+    rows = np.random.default_rng(0).choice(len(T), 500, replace=False)
+    whole = _fields(fit_hand(CloudIndex(points), T, contacts, table_z, config))
+    some = _fields(fit_hand(CloudIndex(points), T[rows], contacts[rows], table_z, config, workers=2))
+    for name, value in whole.items():
+        np.testing.assert_array_equal(some[name], value[rows], err_msg=name)
+
+
+def test_a_fit_of_fewer_candidates_than_workers_and_of_none() -> None:
+    fit, _ = _fit_across(_box_on_table())
+    c1, c2 = np.array([[0.0, -0.025, 0.05]]), np.array([[0.0, 0.025, 0.05]])
+    many = fit_hand(CloudIndex(_box_on_table()), top_down_poses(c1, c2), np.stack([c1, c2], axis=1), 0.0, workers=4)
+    assert many.opening.tolist() == fit.opening.tolist() and many.depth.tolist() == fit.depth.tolist()
+    none = fit_hand(CloudIndex(_box_on_table()), np.zeros((0, 4, 4)), np.zeros((0, 2, 3)), 0.0, workers=2)
+    assert none.opening.shape == (0,) and none.T_world_grasp.shape == (0, 4, 4)
+    with pytest.raises(ValueError, match="workers"):
+        fit_hand(CloudIndex(_box_on_table()), top_down_poses(c1, c2), np.stack([c1, c2], axis=1), 0.0, workers=0)
+
+
+def test_run_parts_keeps_the_parts_order_and_raises_the_first_error_after_all_ended() -> None:
+    import threading
+
+    from core.hand_fit import run_parts
+
+    names = run_parts([lambda k=k: (k, threading.current_thread().name) for k in range(3)])
+    assert [k for k, _ in names] == [0, 1, 2]
+    assert names[2][1] == threading.current_thread().name  # the last part runs in the caller
+    assert len({name for _, name in names}) == 3
+    ended = []
+
+    def broken(message: str):
+        def part() -> None:
+            ended.append(message)
+            raise ValueError(message)
+        return part
+
+    with pytest.raises(ValueError, match="first"):
+        run_parts([broken("first"), lambda: ended.append("ok"), broken("last")])
+    assert sorted(ended) == ["first", "last", "ok"]
+
+
+def test_threads_asking_for_one_tree_share_it() -> None:
+    import threading
+
+    index = CloudIndex(np.random.default_rng(0).uniform(-0.1, 0.1, (5000, 3)))
+    barrier = threading.Barrier(4)
+    trees = []
+
+    def ask() -> None:
+        barrier.wait()
+        trees.append(index.tree(2, (1.0, 0.5, 0.25)))
+
+    threads = [threading.Thread(target=ask) for _ in range(4)]
+    for thread in threads:
+        thread.start()
+    for thread in threads:
+        thread.join()
+    assert len(trees) == 4 and all(tree is trees[0] for tree in trees)
+    assert trees[0] is index.tree(2, (1.0, 0.5, 0.25)) and trees[0] is not index.tree(3, (1.0, 0.5, 0.25))

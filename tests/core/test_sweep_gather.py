@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from core.sweep import CloudIndex, gather, to_grasp_frames
+from core.sweep import CloudIndex, gather, to_grasp_frames, world_bounds
 from tests.core.test_sweep import random_poses
 
 
@@ -56,3 +56,21 @@ def test_gather_of_an_empty_cloud_or_no_candidates_is_empty() -> None:
     assert len(gather(CloudIndex(np.zeros((0, 3))), T, lo, hi, 0.25)) == 0
     assert len(gather(CloudIndex(np.zeros((5, 3))), T[:0], lo[:0], hi[:0], 0.25)) == 0
     assert len(gather(CloudIndex(np.zeros((5, 3))), T, lo, hi, 0.25)) == 5
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_gather_on_a_cloud_cut_beforehand_finds_the_same_points(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    n = 30
+    T = random_poses(rng, n, True, spread=0.06)
+    points = rng.uniform(-0.2, 0.2, (2000, 3))
+    lo = rng.uniform(-0.04, 0.0, (n, 2, 3))
+    hi = lo + rng.uniform(0.005, 0.05, (n, 2, 3))
+    index = CloudIndex(points)
+    narrowed = gather(index, T, lo, hi, 0.25)
+    cut, kept = index.within(*world_bounds(T, lo, hi))
+    assert kept is not None and len(cut) < len(index)  # the cut drops points
+    shared = gather(cut, T, lo, hi, 0.25, narrow=False)  # indices into the cut cloud
+    assert sorted(zip(shared.cand.tolist(), kept[shared.point].tolist())) == sorted(
+        zip(narrowed.cand.tolist(), narrowed.point.tolist())
+    )
