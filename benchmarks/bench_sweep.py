@@ -19,9 +19,12 @@ On a shipped pile (``pile_000`` by default), for a seeded sample of 10,000 pairs
    and ``plan`` end to end. Every layout gives the same candidates (asserted).
 
 Wall times are the best of a few runs; CPU times (all threads, the least of the same
-runs) are printed beside them because the machine is shared. Variants compared with
-each other run in turns (one of each per round), so a change of the machine's load
-during the run falls on all of them. Prints os.cpu_count() and the load.
+runs) are printed beside them because the machine is shared. Two fixed numpy workloads
+timed at the start and the end show the machine's own speed, in cache and on fresh
+memory (on the shared 2-core VM both were seen to change by 2x within minutes at the
+same load, the plan with them). Variants compared with each other run in turns (one
+of each per round), so a change of the machine's speed during the run falls on all of
+them. Prints os.cpu_count() and the load.
 
 Run: ``.venv/bin/python benchmarks/bench_sweep.py [SCENE]``.
 """
@@ -83,6 +86,22 @@ def in_turns(functions: dict[str, object], repeats: int = REPEATS) -> dict[str, 
     return best
 
 
+def reference_ms() -> tuple[float, float]:
+    """CPU ms of two fixed numpy workloads (the best of 3 each): in cache (numpy sin of
+    10 M values) and on fresh memory (20 new 32 MB arrays filled): the machine's speed."""
+    values = np.random.default_rng(0).random(20_000)
+
+    def in_cache() -> None:
+        for _ in range(500):
+            np.sin(values)
+
+    def fresh_memory() -> None:
+        for _ in range(20):
+            np.empty(4_000_000).fill(1.0)
+
+    return 1000 * best_of(in_cache, repeats=3)[1], 1000 * best_of(fresh_memory, repeats=3)[1]
+
+
 def loop_all_points(points: np.ndarray, T: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     """Per candidate: every point into the grasp frame, tested against its three boxes."""
     counts = np.zeros(T.shape[0], dtype=np.int64)
@@ -113,7 +132,8 @@ def loop_kdtree(tree: cKDTree, points: np.ndarray, T: np.ndarray, lo: np.ndarray
 
 
 def main(scene_name: str = DEFAULT_SCENE) -> None:
-    print(f"os.cpu_count() = {os.cpu_count()}, load average = {os.getloadavg()[0]:.2f}")
+    print(f"os.cpu_count() = {os.cpu_count()}, load average = {os.getloadavg()[0]:.2f}, "
+          "machine speed references: in cache %.0f ms, fresh memory %.0f ms" % reference_ms())
     scene = load_any(scene_name)
     config = PlannerConfig()
     depth = filtered_depth(scene, config)
@@ -207,7 +227,8 @@ def main(scene_name: str = DEFAULT_SCENE) -> None:
           f"the hand fit alone: 2) above")
     print(f"   plan() end to end (filter, edges, all-pair prefilter, the above)  {t_full:7.3f} s  (CPU {cpu_full:.3f} s)")
     print("   prefilter codes: " + ", ".join(f"{int(c)}: {k}" for c, k in zip(codes, n)))
-    print(f"\nos.cpu_count() = {os.cpu_count()}, load average at the end = {os.getloadavg()[0]:.2f}")
+    print(f"\nos.cpu_count() = {os.cpu_count()}, load average at the end = {os.getloadavg()[0]:.2f}, "
+          "machine speed references: in cache %.0f ms, fresh memory %.0f ms" % reference_ms())
 
 
 if __name__ == "__main__":
