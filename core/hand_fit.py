@@ -27,6 +27,7 @@ in candidate order, so the result is the same bit for bit.
 
 from __future__ import annotations
 
+import itertools
 import threading
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, fields
@@ -49,6 +50,7 @@ from core.sweep import (
 )
 
 TINY = 1e-9  # m, below any length that matters
+PARTS_PER_WORKER = 2  # parts of a threaded fit per thread (the threads share them out as they go)
 Result = TypeVar("Result")
 
 
@@ -182,10 +184,10 @@ def fit_hand(
         contacts_world: (N, k, 3) the contacts, m.
         table_z: the table plane's height, m.
         config: the hand and the rules.
-        workers: threads the candidates are split across (every ``workers``-th to one
-            part; the parts share the cut cloud and its trees, and their results go back
-            to candidate order); every candidate's fit depends on it alone, so the result
-            is the same for any number.
+        workers: threads the candidates are split across (in ``PARTS_PER_WORKER`` parts
+            a thread, every k-th candidate to one part; the parts share the cut cloud and
+            its trees, and their results go back to candidate order); every candidate's
+            fit depends on it alone, so the result is the same for any number.
     """
     config = config or SweepConfig()
     if workers < 1:
@@ -206,9 +208,11 @@ def fit_hand(
     # sub-clouds and trees (each built once, by the first part that needs it).
     finger_cloud = index.within(*world_bounds(T_base, *fingers))[0] if n else index
     palm_cloud = index.within(*world_bounds(T_base, *palm))[0] if n else index
-    # Every workers-th candidate to each part: neighbours in pair order share a contact and so
-    # a region of the scene, so the parts get about equal work.
-    picks = [np.arange(k, n, workers) for k in range(min(workers, max(n, 1)))]
+    # Every k-th candidate to each of k parts (neighbours in pair order share a contact and so a
+    # region of the scene, so the parts get about equal work), PARTS_PER_WORKER parts a thread:
+    # a thread done early takes a part left over.
+    k = min(workers * PARTS_PER_WORKER if workers > 1 else 1, max(n, 1))
+    picks = [np.arange(first, n, k) for first in range(k)]
     parts = [
         partial(
             _fit_part, finger_cloud, palm_cloud, T_base[rows], half_min[rows], depths[:, rows],
@@ -216,35 +220,37 @@ def fit_hand(
         )
         for rows in picks
     ]
-    fit = HandFit.concat(run_parts(parts))
+    fit = HandFit.concat(run_parts(parts, threads=workers))
     if len(picks) == 1:
         return fit
     order = np.argsort(np.concatenate(picks), kind="stable")  # back to candidate order
     return HandFit(**{f.name: getattr(fit, f.name)[order] for f in fields(HandFit)})
 
 
-def run_parts(parts: Sequence[Callable[[], Result]]) -> list[Result]:
-    """``[part() for part in parts]``, each but the last in a thread of its own (the last runs
-    here); the results in the parts' order. The first exception, in part order, is raised
-    after every thread has ended. A thread per call (no pool) keeps forked processes safe."""
-    if len(parts) == 1:
-        return [parts[0]()]
+def run_parts(parts: Sequence[Callable[[], Result]], threads: int | None = None) -> list[Result]:
+    """``[part() for part in parts]`` on ``threads`` threads (default: one a part), the
+    caller's among them: each takes the next part not yet taken, so a slow part does not hold
+    up the others. The results in the parts' order; the first exception, in part order, is
+    raised after every thread has ended. Threads per call (no pool) keep forked processes safe."""
+    threads = len(parts) if threads is None else max(1, min(threads, len(parts)))
     results: list[Any] = [None] * len(parts)
     errors: list[BaseException | None] = [None] * len(parts)
+    taken = itertools.count()  # next() on it is atomic under the GIL
 
-    def run(k: int) -> None:
-        try:
-            results[k] = parts[k]()
-        except BaseException as exc:  # re-raised in the caller's thread
-            errors[k] = exc
+    def run() -> None:
+        while (k := next(taken)) < len(parts):
+            try:
+                results[k] = parts[k]()
+            except BaseException as exc:  # re-raised in the caller's thread
+                errors[k] = exc
 
-    threads = [threading.Thread(target=run, args=(k,), name=f"hand-fit-{k}", daemon=True) for k in range(len(parts) - 1)]
-    for thread in threads:
+    helpers = [threading.Thread(target=run, name=f"hand-fit-{k}", daemon=True) for k in range(threads - 1)]
+    for thread in helpers:
         thread.start()
     try:
-        run(len(parts) - 1)
+        run()
     finally:
-        for thread in threads:
+        for thread in helpers:
             thread.join()
     for error in errors:
         if error is not None:

@@ -233,21 +233,36 @@ def test_run_parts_keeps_the_parts_order_and_raises_the_first_error_after_all_en
 
     from core.hand_fit import run_parts
 
-    names = run_parts([lambda k=k: (k, threading.current_thread().name) for k in range(3)])
-    assert [k for k, _ in names] == [0, 1, 2]
-    assert names[2][1] == threading.current_thread().name  # the last part runs in the caller
-    assert len({name for _, name in names}) == 3
+    last_done = threading.Event()
+
+    def part(k: int):
+        def run() -> tuple[int, str, bool]:
+            waited = last_done.wait(timeout=10.0) if k == 0 else True  # part 0 ends after the last
+            if k == 5:
+                last_done.set()
+            return k, threading.current_thread().name, waited
+        return run
+
+    # Part 0 is slow: the other thread takes every other part meanwhile.
+    done = run_parts([part(k) for k in range(6)], threads=2)
+    assert [k for k, _, _ in done] == list(range(6)) and done[0][2]
+    assert {name for k, name, _ in done if k > 0} == {done[1][1]} != {done[0][1]}
+    last_done.set()
+    alone = run_parts([part(k) for k in range(1, 4)], threads=1)
+    assert {name for _, name, _ in alone} == {threading.current_thread().name}
     ended = []
 
     def broken(message: str):
-        def part() -> None:
+        def run() -> None:
             ended.append(message)
             raise ValueError(message)
-        return part
+        return run
 
-    with pytest.raises(ValueError, match="first"):
-        run_parts([broken("first"), lambda: ended.append("ok"), broken("last")])
-    assert sorted(ended) == ["first", "last", "ok"]
+    for threads in (1, 2, 3):
+        ended.clear()
+        with pytest.raises(ValueError, match="first"):
+            run_parts([broken("first"), lambda: ended.append("ok"), broken("last")], threads=threads)
+        assert sorted(ended) == ["first", "last", "ok"]
 
 
 def test_threads_asking_for_one_tree_share_it() -> None:
