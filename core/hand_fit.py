@@ -50,7 +50,10 @@ from core.sweep import (
 )
 
 TINY = 1e-9  # m, below any length that matters
-PARTS_PER_WORKER = 2  # parts of a threaded fit per thread (the threads share them out as they go)
+# Parts of a threaded fit per thread (the threads share them out as they go). One: at low load
+# it is the fastest (pile_000, best of 10 in turns: 5-10 % below two); two had 5-15 % lower
+# median times with another job loading the machine to 7.
+PARTS_PER_WORKER = 1
 Result = TypeVar("Result")
 
 

@@ -198,8 +198,13 @@ def _fields(fit) -> dict[str, np.ndarray]:
     return {f.name: getattr(fit, f.name) for f in fields(fit)}
 
 
-@pytest.mark.parametrize("workers", [2, 3])
-def test_a_fit_split_across_threads_is_the_single_part_fit_bit_for_bit(pile_fit_inputs, workers: int) -> None:
+@pytest.mark.parametrize(("workers", "parts_per_worker"), [(2, 1), (3, 1), (2, 2)])
+def test_a_fit_split_across_threads_is_the_single_part_fit_bit_for_bit(
+    pile_fit_inputs, workers: int, parts_per_worker: int, monkeypatch
+) -> None:
+    import core.hand_fit
+
+    monkeypatch.setattr(core.hand_fit, "PARTS_PER_WORKER", parts_per_worker)
     points, T, contacts, table_z, config = pile_fit_inputs
     single = _fields(fit_hand(CloudIndex(points), T, contacts, table_z, config))
     split = _fields(fit_hand(CloudIndex(points), T, contacts, table_z, config, workers=workers))
