@@ -27,12 +27,9 @@ in candidate order, so the result is the same bit for bit.
 
 from __future__ import annotations
 
-import itertools
-import threading
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, fields
 from functools import partial
-from typing import Any, TypeVar
 
 import numpy as np
 import numpy.typing as npt
@@ -48,13 +45,13 @@ from core.sweep import (
     palm_covers_fingers,
     world_bounds,
 )
+from core.threads import run_parts
 
 TINY = 1e-9  # m, below any length that matters
 # Parts of a threaded fit per thread (the threads share them out as they go). One: at low load
 # it is the fastest (pile_000, best of 10 in turns: 5-10 % below two); two had 5-15 % lower
 # median times with another job loading the machine to 7.
 PARTS_PER_WORKER = 1
-Result = TypeVar("Result")
 
 
 @dataclass(frozen=True)
@@ -228,37 +225,6 @@ def fit_hand(
         return fit
     order = np.argsort(np.concatenate(picks), kind="stable")  # back to candidate order
     return HandFit(**{f.name: getattr(fit, f.name)[order] for f in fields(HandFit)})
-
-
-def run_parts(parts: Sequence[Callable[[], Result]], threads: int | None = None) -> list[Result]:
-    """``[part() for part in parts]`` on ``threads`` threads (default: one a part), the
-    caller's among them: each takes the next part not yet taken, so a slow part does not hold
-    up the others. The results in the parts' order; the first exception, in part order, is
-    raised after every thread has ended. Threads per call (no pool) keep forked processes safe."""
-    threads = len(parts) if threads is None else max(1, min(threads, len(parts)))
-    results: list[Any] = [None] * len(parts)
-    errors: list[BaseException | None] = [None] * len(parts)
-    taken = itertools.count()  # next() on it is atomic under the GIL
-
-    def run() -> None:
-        while (k := next(taken)) < len(parts):
-            try:
-                results[k] = parts[k]()
-            except BaseException as exc:  # re-raised in the caller's thread
-                errors[k] = exc
-
-    helpers = [threading.Thread(target=run, name=f"hand-fit-{k}", daemon=True) for k in range(threads - 1)]
-    for thread in helpers:
-        thread.start()
-    try:
-        run()
-    finally:
-        for thread in helpers:
-            thread.join()
-    for error in errors:
-        if error is not None:
-            raise error
-    return results
 
 
 def _fit_part(

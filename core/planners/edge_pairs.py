@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import logging
 import os
-import threading
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from functools import partial
@@ -62,6 +61,7 @@ from core.grasps import GraspSet, GripperSpec, Prefilter
 from core.hand_fit import fit_hand
 from core.scene import Scene, cam_to_world, pixels_to_cam
 from core.sweep import CloudIndex, SweepConfig
+from core.threads import run_parts
 
 logger = logging.getLogger(__name__)
 
@@ -177,33 +177,17 @@ def surviving_pairs(
 
 
 def side_by_side(first: Callable[[], Any], second: Callable[[], Any], parallel: bool = True) -> tuple[Any, Any]:
-    """``(first(), second())``, the first in a thread of its own while the second runs here.
+    """``(first(), second())``, on two threads side by side (this one among them; :func:`core.threads.run_parts`).
 
     The 42 features and the hand fit are independent and both spend most of their time in
     numpy and cKDTree code that releases the GIL, so on two cores they overlap (the fit
     splits itself across ``FIT_WORKERS`` threads too). The results
-    are the same as running them one after the other. An exception in either is raised here.
-    A thread per call (not a pool) keeps forked worker processes safe.
+    are the same as running them one after the other. An exception in either is raised here,
+    once both have ended.
     """
-    if not parallel or (os.cpu_count() or 1) < 2:
-        return first(), second()
-    box: dict[str, Any] = {}
-
-    def run() -> None:
-        try:
-            box["value"] = first()
-        except BaseException as exc:  # re-raised in the caller's thread
-            box["error"] = exc
-
-    thread = threading.Thread(target=run, name="pair-features", daemon=True)
-    thread.start()
-    try:
-        other = second()
-    finally:
-        thread.join()
-    if "error" in box:
-        raise box["error"]
-    return box["value"], other
+    threads = 2 if parallel and (os.cpu_count() or 1) >= 2 else 1
+    first_value, second_value = run_parts([first, second], threads=threads)
+    return first_value, second_value
 
 
 def _features_and_keys(

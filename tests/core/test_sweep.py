@@ -236,7 +236,7 @@ def test_a_fit_of_fewer_candidates_than_workers_and_of_none() -> None:
 def test_run_parts_keeps_the_parts_order_and_raises_the_first_error_after_all_ended() -> None:
     import threading
 
-    from core.hand_fit import run_parts
+    from core.threads import run_parts
 
     last_done = threading.Event()
 
