@@ -13,6 +13,7 @@ from collections.abc import Iterator
 import pytest
 
 from tests.app.browser import CHROMIUM_ARGS, chromium_path
+from tests.app.ui import LOAD_TIMEOUT_MS
 
 CANVAS_DPR = 0.5
 # Adds viser's fixedDpr search parameter before the page's scripts read it (they read it once).
@@ -26,7 +27,9 @@ FIXED_DPR_SCRIPT = f"""(() => {{
 
 
 class HalfResolutionBrowser:
-    """The session's Chromium; each new context draws its 3D canvases at ``CANVAS_DPR``."""
+    """The session's Chromium; each new context draws its 3D canvases at ``CANVAS_DPR``, and its
+    actions and navigations wait up to ``LOAD_TIMEOUT_MS`` (a bound on failure only: on a loaded
+    2-core machine a page's bundle can take minutes to load)."""
 
     def __init__(self, browser) -> None:
         self._browser = browser
@@ -34,6 +37,8 @@ class HalfResolutionBrowser:
     def new_context(self, **kwargs):
         context = self._browser.new_context(**kwargs)
         context.add_init_script(FIXED_DPR_SCRIPT)
+        context.set_default_timeout(LOAD_TIMEOUT_MS)
+        context.set_default_navigation_timeout(LOAD_TIMEOUT_MS)
         return context
 
     def __getattr__(self, name: str):

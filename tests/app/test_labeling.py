@@ -15,6 +15,7 @@ from tests.app.ui import (
     choose,
     click,
     fill,
+    goto,
     input_values,
     sign_in,
     submit,
@@ -44,7 +45,7 @@ def wait_for_new_selection(page, previous: str | None) -> str:
 
 
 def ready(page, url: str, labeler: str | None) -> None:
-    page.goto(url)
+    goto(page, url)
     if labeler is None:
         view_only(page)
     else:
@@ -104,7 +105,7 @@ def test_hotkeys_label_undo_redo_and_resume_after_restart(browser, tmp_path: Pat
             selection_before = keys[1]
         # Restart the server on the same port: the same browser signs in by itself.
         with running_server(*BASE_ARGS, "--db", str(db), port=port) as (url, _):
-            page.goto(url)
+            goto(page, url)
             page.get_by_text("labeling as ada").first.wait_for(timeout=LOAD_TIMEOUT_MS)
             wait_for_input_value(page, selection_before)
             press(page, "Control+z")  # undoes the redone label of keys[1] from the previous run

@@ -18,6 +18,7 @@ from tests.app.ui import (
     click,
     count_line,
     fill,
+    goto,
     input_values,
     open_page,
     ranked_keys_of,
@@ -151,7 +152,7 @@ def test_selection_rules_and_an_empty_view(page, server, ranked_keys) -> None:
 
 def test_sign_in_asks_for_the_token_and_says_wrong_token(page) -> None:
     with running_server(*SERVE_ARGS, "--labeling-token", "s3cret") as (url, _):
-        page.goto(url)
+        goto(page, url)
         notice(page, "This server needs a labeling token")
         fill(page, "Your name", "eve")
         fill(page, "Labeling token", "guess")

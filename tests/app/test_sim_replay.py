@@ -7,7 +7,7 @@ import re
 import pytest
 
 from tests.app.browser import running_server
-from tests.app.ui import LOAD_TIMEOUT_MS, choose, click, sign_in
+from tests.app.ui import LOAD_TIMEOUT_MS, choose, click, goto, sign_in
 
 pytestmark = pytest.mark.browser
 SIM_TIMEOUT_MS = 180_000
@@ -16,7 +16,7 @@ SIM_TIMEOUT_MS = 180_000
 def test_run_in_sim_shows_replay_and_banner(page, tmp_path) -> None:
     log = tmp_path / "serve.log"
     with running_server("--scene", "single_000", "--sample", "200", "--max-points", "15000", log_path=log) as (url, process):
-        page.goto(url)
+        goto(page, url)
         sign_in(page, "sim")
         page.get_by_text(re.compile(r"showing [\d,]+ of [\d,]+")).first.wait_for(timeout=LOAD_TIMEOUT_MS)
         click(page, "Next")

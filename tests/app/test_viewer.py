@@ -9,7 +9,7 @@ import pytest
 
 from core.scene_io import save_scene
 from tests.app.browser import running_server
-from tests.app.ui import LOAD_TIMEOUT_MS, canvas_pixels, choose, view_only
+from tests.app.ui import LOAD_TIMEOUT_MS, canvas_pixels, choose, goto, view_only
 from tests.utils import box_scene
 
 pytestmark = pytest.mark.browser
@@ -24,7 +24,7 @@ def scenes_dir(tmp_path: Path) -> Path:
 
 def test_page_renders_and_switches_scenes(page, scenes_dir: Path) -> None:
     with running_server("--scene", "box_small", "--scenes-dir", str(scenes_dir)) as (url, _):
-        page.goto(url)
+        goto(page, url)
         view_only(page)
         page.get_by_text("box_small ·").wait_for(timeout=LOAD_TIMEOUT_MS)
         page.wait_for_timeout(1500)
@@ -41,7 +41,7 @@ def test_page_renders_and_switches_scenes(page, scenes_dir: Path) -> None:
 def test_broken_scene_notifies_and_server_stays_up(page, scenes_dir: Path) -> None:
     (scenes_dir / "box_large" / "depth.png").write_bytes(b"broken")
     with running_server("--scene", "box_small", "--scenes-dir", str(scenes_dir)) as (url, process):
-        page.goto(url)
+        goto(page, url)
         view_only(page)
         page.get_by_text("box_small ·").wait_for(timeout=LOAD_TIMEOUT_MS)
         choose(page, "Scene", "box_large")
