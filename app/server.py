@@ -72,11 +72,15 @@ class GraspLabApp:
 
         @self.server.on_client_disconnect
         def _(client: viser.ClientHandle) -> None:
-            with self._sessions_lock:
-                session = self.sessions.pop(client.client_id, None)
-            self.hub.unsubscribe(client.client_id)
-            if session is not None:
-                session.close()
+            self._end_session(client.client_id)
+
+    def _end_session(self, client_id: int) -> None:
+        """Drop a client's session and close it (it writes where its labeler left off); once."""
+        with self._sessions_lock:
+            session = self.sessions.pop(client_id, None)
+        self.hub.unsubscribe(client_id)
+        if session is not None:
+            session.close()
 
     def _check_select(self) -> None:
         """``--select KEY`` must name a candidate of the start scene at the default settings."""
@@ -99,10 +103,9 @@ class GraspLabApp:
     def close(self) -> None:
         """Close every session (each writes where its labeler left off), then the server and the store."""
         with self._sessions_lock:
-            sessions, self.sessions = list(self.sessions.values()), {}
-        for session in sessions:
-            self.hub.unsubscribe(session.client_id)
-            session.close()
+            client_ids = list(self.sessions)
+        for client_id in client_ids:
+            self._end_session(client_id)
         self.server.stop()
         self.services.close()
 
