@@ -21,6 +21,7 @@ from app.session import Session
 
 __all__ = ["DEFAULT_PORT", "LOCALHOST", "GraspLabApp", "PlannerBounds", "PlannerDefaults", "ServeConfig"]
 logger = logging.getLogger("grasplab.app")
+SESSION_CLOSE_SECONDS = 30.0  # how long shutdown waits for a session a disconnect is closing
 
 
 def _warm_hand_meshes() -> None:
@@ -50,6 +51,8 @@ class GraspLabApp:
         threading.Thread(target=_warm_hand_meshes, name="grasplab-hand-meshes", daemon=True).start()
         self.gate = TokenGate(config.labeling_token, config.labelers)
         self.sessions: dict[int, Session] = {}
+        self._ending: set[Session] = set()  # taken out of ``sessions``, still closing
+        self._closed = False
         self._sessions_lock = threading.Lock()
         self.server = viser.ViserServer(host=config.host, port=config.port, label="GraspLab", verbose=False)
         self.server.gui.configure_theme(control_width="large", show_share_button=False)
@@ -78,9 +81,15 @@ class GraspLabApp:
         """Drop a client's session and close it (it writes where its labeler left off); once."""
         with self._sessions_lock:
             session = self.sessions.pop(client_id, None)
+            if session is not None:
+                self._ending.add(session)
         self.hub.unsubscribe(client_id)
         if session is not None:
-            session.close()
+            try:
+                session.close()
+            finally:
+                with self._sessions_lock:
+                    self._ending.discard(session)
 
     def _check_select(self) -> None:
         """``--select KEY`` must name a candidate of the start scene at the default settings."""
@@ -101,11 +110,21 @@ class GraspLabApp:
         return self.server.get_port()
 
     def close(self) -> None:
-        """Close every session (each writes where its labeler left off), then the server and the store."""
+        """Close every session (each writes where its labeler left off), then the server and the store; once."""
         with self._sessions_lock:
+            if self._closed:
+                return
+            self._closed = True
             client_ids = list(self.sessions)
         for client_id in client_ids:
             self._end_session(client_id)
+        # A disconnect handler may still be closing its session (waiting for the job it applies):
+        # stopping the server under it would leave that job drawing into a closed event loop.
+        with self._sessions_lock:
+            ending = list(self._ending)
+        for session in ending:
+            if not session.wait_closed(SESSION_CLOSE_SECONDS):
+                logger.warning("client %d: its session did not close in %.0f s", session.client_id, SESSION_CLOSE_SECONDS)
         self.server.stop()
         self.services.close()
 

@@ -142,6 +142,7 @@ class Session:
         self._pending = 0  # client intents queued and not yet applied
         self._pending_lock = threading.Lock()
         self._closed = False
+        self._closed_event = threading.Event()  # set once close() has finished
         self._planning = False
         self._simulating = False
         self._resume_dirty = False  # where the labeler left off changed and is not yet written
@@ -197,15 +198,22 @@ class Session:
         self._queue.put(None)
         if self._resume_timer is not None:
             self._resume_timer.cancel()
-        self.sim.close()
-        with self._lock:
-            try:
-                self._write_resume()
-            except Exception:  # the store may be closing with the server
-                logger.debug("could not save the resume of client %d", self.client_id, exc_info=True)
-            self.candidates.close()
-            self.labeling.close()
-            self.state = ClientState()
+        try:
+            self.sim.close()
+            with self._lock:
+                try:
+                    self._write_resume()
+                except Exception:  # the store may be closing with the server
+                    logger.debug("could not save the resume of client %d", self.client_id, exc_info=True)
+                self.candidates.close()
+                self.labeling.close()
+                self.state = ClientState()
+        finally:
+            self._closed_event.set()
+
+    def wait_closed(self, timeout: float) -> bool:
+        """Block until ``close`` has finished (True), or ``timeout`` seconds have passed (False)."""
+        return self._closed_event.wait(timeout)
 
     def _run(self) -> None:
         while True:

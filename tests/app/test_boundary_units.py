@@ -146,7 +146,7 @@ def running(pid: int) -> bool:
     """True while process ``pid`` exists and is not a zombie (Linux /proc)."""
     try:
         stat = Path(f"/proc/{pid}/stat").read_text()
-    except FileNotFoundError:
+    except (FileNotFoundError, ProcessLookupError):  # gone before the open, or between open and read
         return False
     return stat.rsplit(")", 1)[1].split()[0] != "Z"
 

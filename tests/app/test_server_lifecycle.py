@@ -91,3 +91,46 @@ def test_sigterm_keeps_where_the_labeler_left_off(tmp_path: Path) -> None:
     with LabelStore(db, create=False) as store:
         resume = store.load_resume("ada")
     assert resume is not None and resume.selected_key == shown[0]
+
+
+@pytest.mark.filterwarnings("ignore:Queued a GuiUpdateMessage on a closed connection")  # the job draws for a gone client
+def test_shutdown_waits_for_a_session_its_client_left_mid_job(app: GraspLabApp) -> None:
+    """A client leaves while its session applies a job; the server is stopped only once that job is done,
+    so the job's last drawing still reaches a running event loop (it used to raise "Event loop is closed")."""
+    import threading
+
+    url = f"http://127.0.0.1:{app.port}"
+    started, release, done = threading.Event(), threading.Event(), threading.Event()
+    errors: list[BaseException] = []
+    held: list = []
+
+    def job() -> None:  # runs on the session's thread, under its lock, as a finished plan or sim does
+        started.set()
+        release.wait(60.0)
+        try:
+            held[0].scene_panel.gui.gui_filtered.value = not held[0].scene_panel.gui.gui_filtered.value
+        except Exception as exc:  # recorded for the assertion below
+            errors.append(exc)
+        done.set()
+
+    async def run() -> None:
+        async with RawViserClient(url) as client:
+            await client.wait_until(lambda: bool(app.sessions) and next(iter(app.sessions.values())).state.grasps is not None)
+            held.append(next(iter(app.sessions.values())))
+            held[0]._later(job)
+            await client.wait_until(started.is_set)
+
+    run_async(run)  # the client has gone; its disconnect handler now waits for the job
+    deadline = time.monotonic() + 30.0
+    while app.sessions and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert not app.sessions
+    closer = threading.Thread(target=app.close)
+    closer.start()
+    closer.join(1.0)
+    assert closer.is_alive(), "shutdown did not wait for the session that was still applying a job"
+    release.set()
+    closer.join(60.0)
+    assert not closer.is_alive() and done.is_set()
+    assert errors == []
+    assert held[0].wait_closed(0.0)
