@@ -67,7 +67,7 @@ def object_mesh(urdf: str, scale: float) -> trimesh.Trimesh:
     if not urdf.startswith(PYBULLET_DATA_PREFIX):
         raise ValueError(f"replay: object {urdf!r}: only pybullet_data objects are replayed as meshes")
     path = _pybullet_data() / urdf.removeprefix(PYBULLET_DATA_PREFIX)
-    mesh = yourdfpy.URDF.load(str(path)).scene.dump(concatenate=True)
+    mesh = yourdfpy.URDF.load(str(path)).scene.to_mesh()  # every visual, placed, as one mesh
     mesh.apply_scale(scale)
     return mesh
 

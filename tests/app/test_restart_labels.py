@@ -24,6 +24,7 @@ from tests.app.ui import (
     goto,
     input_values,
     new_page,
+    sign_in,
     wait_for_input_value,
 )
 
@@ -47,13 +48,6 @@ def text_shown(page, text: str) -> None:
     page.get_by_text(text).first.wait_for(timeout=LOAD_TIMEOUT_MS)
 
 
-def sign_in_with_token(page, name: str, token: str) -> None:
-    fill(page, "Your name", name)
-    fill(page, "Labeling token", token)
-    click(page, "Start labeling")
-    page.get_by_text(f"labeling as {name}").first.wait_for(timeout=LOAD_TIMEOUT_MS)
-
-
 def selected_key(page) -> str:
     keys = [v for v in input_values(page) if KEY_RE.fullmatch(v)]
     assert len(keys) == 1, keys
@@ -70,7 +64,7 @@ def test_labels_at_a_smaller_sample_show_after_the_readme_restart(browser, tmp_p
         page = new_page(browser)
         try:
             goto(page, url)
-            sign_in_with_token(page, "ada", token)
+            sign_in(page, "ada", token)
             text_shown(page, "Sample 10,000 · seed 0: the server's settings")
             # The line under Re-plan echoes what the server has in the boxes (ui.SETTLE_MS says
             # why a typed value can fail to reach it).
@@ -118,7 +112,7 @@ def test_labels_at_a_smaller_sample_show_after_the_readme_restart(browser, tmp_p
             text_shown(page, "Sample 10,000 · seed 0: the server's settings")
             text_shown(page, "every label shows")
             # ada signs in: back at her sample and seed, with the page saying so.
-            sign_in_with_token(page, "ada", token)
+            sign_in(page, "ada", token)
             text_shown(page, f"Sample {LABELING_SAMPLE:,} · seed {LABELING_SEED}: where ada left off "
                              "(the server starts at 10,000 · seed 0)")
             text_shown(page, f"showing {LABELING_SAMPLE:,} of {LABELING_SAMPLE:,} · {N_LABELS} labeled")

@@ -134,9 +134,11 @@ def view_only(page) -> None:
     click(page, "View only")
 
 
-def sign_in(page, name: str) -> None:
-    """Answer the sign-in modal with a labeler name."""
+def sign_in(page, name: str, token: str | None = None) -> None:
+    """Answer the sign-in modal with a labeler name (and the labeling token, when the server has one)."""
     fill(page, "Your name", name)
+    if token is not None:
+        fill(page, "Labeling token", token)
     click(page, "Start labeling")
     page.get_by_role("button", name="Switch labeler", exact=True).wait_for(timeout=LOAD_TIMEOUT_MS)
     wait_for_input_value(page, name)
