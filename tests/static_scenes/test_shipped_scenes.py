@@ -76,7 +76,42 @@ def test_total_size_is_under_20_mb() -> None:
     assert total < MAX_TOTAL_BYTES
 
 
-def test_manifest_command_regenerates_the_default_scene_exactly(manifest: dict, tmp_path: Path) -> None:
+# scene.json's poses come out of the physics settle: across CPUs (OpenBLAS and libm pick kernels by
+# CPU, e.g. FMA or not) they differ in the last bits, which the settle grows to ~1e-5. The images,
+# quantised from those poses, come out identical; so are every string, int and shape of the JSON.
+POSE_TOLERANCE = 1e-4  # metres and rotation-matrix entries; another object or pose differs by 1e-2 or more
+
+
+def assert_json_close(shipped: object, fresh: object, where: str = "scene.json") -> None:
+    """``fresh`` has ``shipped``'s structure and values, its floats within POSE_TOLERANCE."""
+    if isinstance(shipped, dict):
+        assert isinstance(fresh, dict) and list(fresh) == list(shipped), where
+        for name, value in shipped.items():
+            assert_json_close(value, fresh[name], f"{where}.{name}")
+    elif isinstance(shipped, list):
+        assert isinstance(fresh, list) and len(fresh) == len(shipped), where
+        for index, (a, b) in enumerate(zip(shipped, fresh)):
+            assert_json_close(a, b, f"{where}[{index}]")
+    elif isinstance(shipped, float):
+        assert isinstance(fresh, float) and abs(fresh - shipped) <= POSE_TOLERANCE, (where, shipped, fresh)
+    else:
+        assert type(fresh) is type(shipped) and fresh == shipped, (where, shipped, fresh)
+
+
+def test_json_closeness_tells_a_settle_jitter_from_another_scene() -> None:
+    shipped = {"name": "packed_000", "poses": [[0.5023405287823283, -0.0096564], [1, 2]]}
+    assert_json_close(shipped, {"name": "packed_000", "poses": [[0.502340753091084, -0.0096601], [1, 2]]})
+    for other in (
+        {"name": "packed_000", "poses": [[0.5123405287823283, -0.0096564], [1, 2]]},  # 1 cm away
+        {"name": "packed_001", "poses": [[0.5023405287823283, -0.0096564], [1, 2]]},
+        {"name": "packed_000", "poses": [[0.5023405287823283, -0.0096564], [1, 3]]},
+        {"name": "packed_000", "poses": [[0.5023405287823283], [1, 2]]},
+    ):
+        with pytest.raises(AssertionError):
+            assert_json_close(shipped, other)
+
+
+def test_manifest_command_regenerates_the_default_scene(manifest: dict, tmp_path: Path) -> None:
     name = manifest["default"]
     entry = next(e for e in manifest["scenes"] if e["name"] == name)
     argv = shlex.split(entry["command"])
@@ -89,4 +124,7 @@ def test_manifest_command_regenerates_the_default_scene_exactly(manifest: dict, 
     assert result.stdout.split() == [f"static_scenes/{name}"]
     for file in SCENE_FILES:
         shipped, fresh = SCENES_DIR / name / file, tmp_path / "static_scenes" / name / file
-        assert shipped.read_bytes() == fresh.read_bytes(), file
+        if file.endswith(".json"):
+            assert_json_close(json.loads(shipped.read_text()), json.loads(fresh.read_text()), file)
+        else:
+            assert shipped.read_bytes() == fresh.read_bytes(), file
