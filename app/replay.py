@@ -163,6 +163,14 @@ class ReplayPlayer:
     def pause(self) -> None:
         self.playing = False
 
+    def stop(self, timeout: float = 5.0) -> None:
+        """Stop playback and wait for the playing thread to end (the client is going away)."""
+        self.playing = False
+        self._stop.set()
+        thread = self._thread
+        if thread is not None and thread is not threading.current_thread():
+            thread.join(timeout)
+
     def _run(self) -> None:
         try:
             while not self._stop.is_set() and self.playing:

@@ -133,4 +133,4 @@ class SimPanel:
             handle.disabled = not enabled
 
     def close(self) -> None:
-        self.player.pause()
+        self.player.stop()  # no frame is drawn after the session (and perhaps the server) has gone
