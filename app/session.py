@@ -287,7 +287,7 @@ class Session:
         """Set every control from the state (after a refused or failed intent, say)."""
         state = self.state
         self.scene_panel.render(state)
-        self.inspection.render_planner(state, self.services.ranker_names())
+        self._render_planner()
         if state.grasps is not None:
             self.inspection.render_options(state, feature_bounds(state.grasps, state.filters.range_feature))
         self.inspection.render_filters(state)
@@ -457,6 +457,7 @@ class Session:
         return sample_size, seed
 
     def on_replan(self, intent: i.Replan) -> None:
+        self.state.typed_planner = None  # applied, or refused: the boxes show the state's settings again
         wanted = self._replan_wanted(intent)
         self.require(Permission.PLAN if wanted is not None and not self._at_defaults(wanted) else Permission.VIEW, "Re-plan")
         self.state.sample_size, self.state.seed = self._typed_planner(intent)  # a refused value: a notice, no plan
@@ -467,9 +468,20 @@ class Session:
         self._plan()
 
     def on_type_planner(self, intent: i.TypePlanner) -> None:
-        """Echo the typed sample size and seed under Re-plan (a refused value: no echo; Re-plan says why)."""
+        """Keep the typed sample size and seed (until Re-plan) and echo them under Re-plan (a refused
+        value: no echo; Re-plan says why). Kept, they survive any re-render of the boxes before Re-plan."""
         self.require(Permission.VIEW, "Planner settings")
-        self.inspection.render_plan_note(self.state, self._replan_wanted(i.Replan(intent.sample_size, intent.seed)))
+        texts = (intent.sample_size, intent.seed)
+        self.state.typed_planner = texts if all(isinstance(text, str) for text in texts) else None  # type: ignore[assignment]
+        self.inspection.render_plan_note(self.state, self._typed_wanted())
+
+    def _typed_wanted(self) -> tuple[int, int] | None:
+        """What a Re-plan would plan at from the typed boxes (None: nothing typed, or refused)."""
+        typed = self.state.typed_planner
+        return None if typed is None else self._replan_wanted(i.Replan(*typed))
+
+    def _render_planner(self) -> None:
+        self.inspection.render_planner(self.state, self.services.ranker_names(), self._typed_wanted())
 
     def _replan_wanted(self, intent: i.Replan) -> tuple[int, int] | None:
         """The (sample size, seed) a Re-plan asks for, or None when a typed value is refused."""
@@ -547,7 +559,7 @@ class Session:
         self._drawn = drawn_mask(state)
         colors, legend = candidate_colors(colour_set(grasps, state.adjusted), state.labels, state.color_by, self._units)
         self.candidates.show(grasps, colors, self._drawn)
-        self.inspection.render_planner(state, self.services.ranker_names())
+        self._render_planner()
         self.inspection.render_options(state, feature_bounds(grasps, state.filters.range_feature))
         self.inspection.render_filters(state)
         self.inspection.render_legend(legend)
@@ -578,7 +590,7 @@ class Session:
         self.require(Permission.VIEW, "Planner")
         planner = validate.choice(intent.name, PLANNER_OPTIONS, "Planner")
         if self._planning:
-            self.inspection.render_planner(self.state, self.services.ranker_names())
+            self._render_planner()
             self._notify("Planner busy", "A planner run is already in progress.", "yellow", 5.0)
             return
         self.state.planner = planner
@@ -908,7 +920,7 @@ class Session:
         logger.info("train: saved %s as %s by %s", report.selected, report.model_name, self.state.labeler)
         self.hub.publish(ModelsChanged(self.client_id, tuple(self.services.ranker_names())))
         self.state.ranker = report.model_name
-        self.inspection.render_planner(self.state, self.services.ranker_names())
+        self._render_planner()
         self._rescore()
         self._notify("Trained", f"Saved {report.model_name}; candidates rescored.", "green", 6.0)
 
@@ -1006,7 +1018,7 @@ class Session:
         color_by = saved.get("color_by")
         if isinstance(color_by, str) and color_by != state.color_by:
             state.pending_color_by = color_by  # checked against the options once the candidates are in
-        self.inspection.render_planner(state, self.services.ranker_names())
+        self._render_planner()
         return replan
 
     def _save_resume(self) -> None:
@@ -1090,7 +1102,7 @@ class Session:
         if isinstance(event, LabelsChanged):
             self._labels_changed(event.scene)
         elif isinstance(event, ModelsChanged):
-            self.inspection.render_planner(self.state, list(self.services.ranker_names()))
+            self._render_planner()
         elif isinstance(event, PresenterChanged):
             if self._presenting and event.presenter not in (None, self.client_id):
                 self._notify(

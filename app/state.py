@@ -57,6 +57,7 @@ class ClientState:
     # planner and ranking
     sample_size: int = 10_000
     seed: int = 0
+    typed_planner: tuple[str, str] | None = None  # the Sample size and Seed boxes as typed, until Re-plan
     ranker: str = "heuristic"
     planner: str = "edge_pairs"  # one of app.planner_choice.PLANNER_OPTIONS
     picking_order: str = ""  # the Planner panel's picking-order text of the last plan (GPA)

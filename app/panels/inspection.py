@@ -167,13 +167,15 @@ class InspectionPanel:
 
     # ------------------------------------------------------------------ rendering
 
-    def render_planner(self, state: ClientState, rankers: list[str]) -> None:
-        show(self.gui.gui_sample, str(state.sample_size))
-        show(self.gui.gui_seed, str(state.seed))
+    def render_planner(self, state: ClientState, rankers: list[str], typed: tuple[int, int] | None = None) -> None:
+        """The planner controls; the boxes keep what is typed and not yet applied (``typed``: what it reads as)."""
+        sample_text, seed_text = state.typed_planner or (str(state.sample_size), str(state.seed))
+        show(self.gui.gui_sample, sample_text)
+        show(self.gui.gui_seed, seed_text)
         show_options(self.gui.gui_ranker, rankers, state.ranker)
         show(self.gui.gui_planner, state.planner)
         self.gui.gui_picking_order.content = state.picking_order
-        self.render_plan_note(state)
+        self.render_plan_note(state, typed)
 
     def render_plan_note(self, state: ClientState, typed: tuple[int, int] | None = None) -> None:
         """The line under Re-plan: why the plan is at its settings, and what is typed (if it differs)."""

@@ -166,6 +166,35 @@ def test_values_outside_the_offer_are_refused_and_state_kept(app: GraspLabApp, t
     run_async(run)
 
 
+def test_a_typed_seed_survives_a_refusal_elsewhere_until_re_plan(app: GraspLabApp) -> None:
+    """A refused value re-renders every control; the Seed typed before it is kept (box and echo),
+    and Re-plan then plans at it (the refusal used to reset the box, and Re-plan ran at seed 0)."""
+    url = f"http://127.0.0.1:{app.port}"
+
+    async def run() -> None:
+        import contextlib
+
+        async with contextlib.AsyncExitStack() as stack:
+            client, session = await connect(app, stack, url)
+            await client.update("Your name", "eve")
+            await client.update("Labeling token", TOKEN)
+            await client.update("Start labeling", True)
+            await client.wait_until(lambda: session.state.unlocked)
+            await client.update("Seed", "3")
+            await client.wait_until(lambda: session.state.typed_planner == (str(SAMPLE), "3"))
+            n = len(client.notifications)
+            await client.update("Colour by", "nonsense")  # refused: a notice, and every control re-rendered
+            await client.wait_until(lambda: len(client.notifications) > n and session.idle())
+            assert session.inspection.gui.gui_seed.value == "3"
+            assert "**Typed: sample 100 · seed 3.**" in session.inspection.gui.gui_plan_note.content
+            await client.update("Re-plan", True)
+            note = session.inspection.gui.gui_plan_note
+            await client.wait_until(lambda: "Sample 100 · seed 3: your Re-plan." in note.content)  # the plan is in
+            assert session.state.seed == 3 and session.state.typed_planner is None and "Typed" not in note.content
+
+    run_async(run)
+
+
 def test_with_per_labeler_tokens_nobody_labels_or_undoes_under_another_name(tmp_path: Path) -> None:
     config = ServeConfig(
         scene=SCENE, port=free_port(), db=tmp_path / "labels.sqlite", style=ViewStyle(max_points=3000),
