@@ -57,9 +57,19 @@ def app(tmp_path: Path):
 
 
 
-async def sign_in(client: RawViserClient, name: str) -> None:
+async def sign_in(client: RawViserClient, name: str, token: str | None = None) -> None:
     await client.update("Your name", name)
+    if token is not None:
+        await client.update("Labeling token", token)
     await client.update("Start labeling", True)
+
+
+async def connect_unlocked(app: GraspLabApp, stack, name: str) -> tuple[RawViserClient, object]:
+    """A raw client signed in as ``name`` with the labeling token, and its session."""
+    client, session = await connect(app, stack)
+    await sign_in(client, name, TOKEN)
+    await client.wait_until(lambda: session.state.unlocked)
+    return client, session
 
 
 async def unlock(client: RawViserClient, session) -> None:
@@ -169,17 +179,12 @@ def test_values_outside_the_offer_are_refused_and_state_kept(app: GraspLabApp, t
 def test_a_typed_seed_survives_a_refusal_elsewhere_until_re_plan(app: GraspLabApp) -> None:
     """A refused value re-renders every control; the Seed typed before it is kept (box and echo),
     and Re-plan then plans at it (the refusal used to reset the box, and Re-plan ran at seed 0)."""
-    url = f"http://127.0.0.1:{app.port}"
 
     async def run() -> None:
         import contextlib
 
         async with contextlib.AsyncExitStack() as stack:
-            client, session = await connect(app, stack, url)
-            await client.update("Your name", "eve")
-            await client.update("Labeling token", TOKEN)
-            await client.update("Start labeling", True)
-            await client.wait_until(lambda: session.state.unlocked)
+            client, session = await connect_unlocked(app, stack, "eve")
             await client.update("Seed", "3")
             await client.wait_until(lambda: session.state.typed_planner == (str(SAMPLE), "3"))
             n = len(client.notifications)
@@ -204,11 +209,6 @@ def test_with_per_labeler_tokens_nobody_labels_or_undoes_under_another_name(tmp_
     app = GraspLabApp(config)
     url = f"http://127.0.0.1:{app.port}"
 
-    async def sign_in_with(client: RawViserClient, name: str, token: str) -> None:
-        await client.update("Your name", name)
-        await client.update("Labeling token", token)
-        await client.update("Start labeling", True)
-
     def events() -> list[tuple[str, str, int | None]]:
         with LabelStore(config.db, create=False) as store:
             return [(e.labeler, e.action, e.value) for e in store.events()]
@@ -218,7 +218,7 @@ def test_with_per_labeler_tokens_nobody_labels_or_undoes_under_another_name(tmp_
 
         async with contextlib.AsyncExitStack() as stack:
             bob, bob_session = await connect(app, stack, url)
-            await sign_in_with(bob, "bob", "b-token")
+            await sign_in(bob, "bob", "b-token")
             await bob.wait_until(lambda: bob_session.state.labeler == "bob" and bob_session.state.unlocked)
             await bob.update("Next", True)
             await bob.wait_until(lambda: bob_session.state.selected is not None)
@@ -226,7 +226,7 @@ def test_with_per_labeler_tokens_nobody_labels_or_undoes_under_another_name(tmp_
             await bob.wait_until(lambda: config.db.exists() and len(events()) == 1)
 
             ann, ann_session = await connect(app, stack, url)
-            await sign_in_with(ann, "bob", "a-token")  # her own token under bob's name
+            await sign_in(ann, "bob", "a-token")  # her own token under bob's name
             await ann.wait_until(lambda: ann_session.state.labeler == "bob" and any(
                 title.startswith("Wrong token") or body.startswith("Wrong token") for title, body in ann.notifications))
             assert not ann_session.state.unlocked
@@ -336,17 +336,12 @@ def test_fuzzing_every_handle_leaves_the_server_up_and_the_store_sound(app: Gras
 
 def test_a_client_that_becomes_read_only_cannot_keep_using_the_hand_camera(app: GraspLabApp) -> None:
     """Unlocked, choose the hand camera; locked again by a wrong token, Adjust runs on the scene cloud."""
-    url = f"http://127.0.0.1:{app.port}"
 
     async def run() -> None:
         import contextlib
 
         async with contextlib.AsyncExitStack() as stack:
-            client, session = await connect(app, stack, url)
-            await client.update("Your name", "eve")
-            await client.update("Labeling token", TOKEN)
-            await client.update("Start labeling", True)
-            await client.wait_until(lambda: session.state.unlocked)
+            client, session = await connect_unlocked(app, stack, "eve")
             await client.update("Adjust on", "hand camera")
             await client.wait_until(lambda: session.state.adjust_view == "hand camera")
             await client.update("Token", "wrong")  # the Unlock form: a wrong token locks again
