@@ -199,8 +199,8 @@ class Session:
         if self._resume_timer is not None:
             self._resume_timer.cancel()
         try:
-            self.sim.close()
-            with self._lock:
+            with self._lock:  # after the job being applied, which may have started a replay
+                self.sim.close()
                 try:
                     self._write_resume()
                 except Exception:  # the store may be closing with the server

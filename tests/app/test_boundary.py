@@ -295,6 +295,8 @@ async def fuzz(client: RawViserClient, rng: random.Random, seconds: float, skip:
     return sent
 
 
+# A client that leaves mid-job gets that job's last drawing queued on its closed connection: viser warns.
+@pytest.mark.filterwarnings("ignore:Queued a .* on a closed connection")
 def test_fuzzing_every_handle_leaves_the_server_up_and_the_store_sound(app: GraspLabApp) -> None:
     url = f"http://127.0.0.1:{app.port}"
     db = app.config.db
