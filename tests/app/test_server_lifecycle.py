@@ -134,3 +134,46 @@ def test_shutdown_waits_for_a_session_its_client_left_mid_job(app: GraspLabApp) 
     assert not closer.is_alive() and done.is_set()
     assert errors == []
     assert held[0].wait_closed(0.0)
+
+
+@pytest.mark.filterwarnings("ignore:Queued a .* on a closed connection")  # the replay's first frame, for a gone client
+def test_a_replay_started_by_the_last_job_of_a_leaving_client_is_stopped(app: GraspLabApp) -> None:
+    """The job being applied when the client leaves starts a replay (a sim that finished with Space);
+    closing the session waits for that job, then stops the replay and its thread."""
+    import threading
+
+    from sim.execute import execute_grasp
+    from sim.world import build_world
+    from tests.sim.conftest import BOX, top_down_grasp
+    from tests.utils import box_scene
+
+    with build_world(box_scene()) as world:
+        trace = execute_grasp(world, top_down_grasp(0.0, 0.0, BOX / 2), BOX + 0.02, mode="floating", record=True).trace
+    assert trace is not None
+    url = f"http://127.0.0.1:{app.port}"
+    started, release = threading.Event(), threading.Event()
+    held: list = []
+
+    def job() -> None:  # on the session's thread, under its lock
+        started.set()
+        release.wait(60.0)
+        player = held[0].sim.player
+        player.load(trace)
+        player.speed = 0.05  # a frame every 0.67 s: the replay would outlast the session
+        player.play()
+
+    async def run() -> None:
+        async with RawViserClient(url) as client:
+            await client.wait_until(lambda: bool(app.sessions) and next(iter(app.sessions.values())).state.grasps is not None)
+            held.append(next(iter(app.sessions.values())))
+            held[0]._later(job)
+            await client.wait_until(started.is_set)
+
+    run_async(run)  # the client has gone while the job waits
+    deadline = time.monotonic() + 30.0
+    while app.sessions and time.monotonic() < deadline:  # its disconnect handler is closing the session
+        time.sleep(0.05)
+    release.set()
+    assert held[0].wait_closed(60.0)
+    player = held[0].sim.player
+    assert player._thread is not None and not player._thread.is_alive() and not player.playing
