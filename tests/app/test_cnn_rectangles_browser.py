@@ -16,7 +16,7 @@ from core.cnn.planner import rectangles_from_keys
 from core.cnn.rectangles import Rectangles
 from core.scene_io import static_scenes_dir
 from tests.app.browser import running_server
-from tests.app.ui import LOAD_TIMEOUT_MS, POLL_MS, choose, click, fill_key, goto, view_only
+from tests.app.ui import LOAD_TIMEOUT_MS, POLL_MS, choose, click, fill_key, goto, poll, view_only
 
 pytestmark = pytest.mark.browser
 
@@ -77,10 +77,11 @@ def test_the_cnn_rectangles_show_on_the_images_panel(page, scenes) -> None:
         fill_key(page, top1)
         click(page, "Jump to key")
         page.wait_for_timeout(1000)
-        for _ in range(60):  # the image arrives after the selection
-            counts = colour_counts(page)
-            if any(c["magenta"] > 20 for c in counts):
-                break
-            page.wait_for_timeout(2000)
-        assert any(c["magenta"] > 20 for c in counts), counts
+        seen: list[list[dict[str, int]]] = []
+
+        def selected_drawn() -> bool:  # the image arrives after the selection
+            seen.append(colour_counts(page))
+            return any(c["magenta"] > 20 for c in seen[-1])
+
+        assert poll(page, selected_drawn, every_ms=2000), seen[-1]
         assert not page.errors  # type: ignore[attr-defined]

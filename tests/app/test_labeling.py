@@ -17,6 +17,7 @@ from tests.app.ui import (
     fill,
     goto,
     input_values,
+    poll,
     sign_in,
     submit,
     view_only,
@@ -223,11 +224,8 @@ def test_train_button_shows_table_and_rescores(page, tmp_path: Path) -> None:
         )
         for ranker in ("ndcg", "pairwise", "pointwise", "heuristic"):
             page.get_by_role("cell", name=ranker, exact=True).first.wait_for(timeout=LOAD_TIMEOUT_MS)
-        for _ in range(200):  # the legend's min and max change once the new model scores
-            if legend.first.inner_text() != before:
-                break
-            page.wait_for_timeout(300)
-        assert legend.first.inner_text() != before
+        # the legend's min and max change once the new model scores
+        assert poll(page, lambda: legend.first.inner_text() != before), before
     assert (tmp_path / "labels.model.json").is_file()
     assert json.loads((tmp_path / "labels.model.json").read_text())["ranker"] == "pointwise"
 

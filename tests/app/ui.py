@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import io
 import re
+import time
+from collections.abc import Callable
 
 import numpy as np
 
@@ -38,6 +40,17 @@ def canvas_pixels(page) -> np.ndarray:
 def settle(page) -> None:
     """Return once the viser client has sent every input given to it so far (see SETTLE_MS)."""
     page.evaluate("ms => new Promise(done => setTimeout(done, ms))", SETTLE_MS)
+
+
+def poll(page, check: Callable[[], bool], every_ms: int = 300, timeout_ms: int = LOAD_TIMEOUT_MS) -> bool:
+    """Call ``check`` every ``every_ms`` until it holds (True) or ``timeout_ms`` have passed (False):
+    for what the page shows without a DOM change to wait on (pixels, a re-scored legend)."""
+    deadline = time.monotonic() + timeout_ms / 1000.0
+    while not check():
+        if time.monotonic() > deadline:
+            return False
+        page.wait_for_timeout(every_ms)
+    return True
 
 
 def choose(page, label: str, option: str) -> None:
