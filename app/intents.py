@@ -140,6 +140,14 @@ class SetRangeTyped(Intent):
 
 
 @dataclass(frozen=True)
+class TypeRange(Intent):
+    """The Range min or max box changed: the texts of both boxes, not yet applied (Enter applies)."""
+
+    lo: object
+    hi: object
+
+
+@dataclass(frozen=True)
 class SetDensity(Intent):
     value: object
 

@@ -48,7 +48,7 @@ from app.intents import Intent
 from app.panels.adjust import AdjustPanel
 from app.panels.candidates import CandidatesLayer
 from app.panels.centre_point import CentrePointOverlay
-from app.panels.inspection import InspectionPanel
+from app.panels.inspection import InspectionPanel, range_texts
 from app.panels.inspector import InspectorPanel
 from app.panels.labeling import LabelingPanel
 from app.panels.scene import ScenePanel
@@ -627,14 +627,29 @@ class Session:
             filters.top_n = top_n
             self._refilter()
 
+    def on_type_range(self, intent: i.TypeRange) -> None:
+        """Keep the typed Range min and max until Enter, so a re-render of the filters (another
+        labeler's label, say) does not put the thumbs' values back under the typing."""
+        self.require(Permission.VIEW, "Filter")
+        texts = (intent.lo, intent.hi)
+        typed = self.state.filters.range_feature is not None and all(isinstance(text, str) for text in texts)
+        self.state.typed_range = texts if typed else None  # type: ignore[assignment]
+
     def on_set_range_typed(self, intent: i.SetRangeTyped) -> None:
+        self.state.typed_range = None  # applied, or refused: the boxes show the thumbs' values again
         self.require(Permission.VIEW, "Filter")
         filters = self.state.filters
         if filters.range_feature is None:
             raise validate.Rejected("Range: choose a feature in Range on first")
         lo, hi = feature_bounds(self.state.grasps, filters.range_feature)
-        low = validate.typed_number(intent.lo, lo, hi, "Range min", kept=filters.range_lo, whole=False)
-        high = validate.typed_number(intent.hi, lo, hi, "Range max", kept=filters.range_hi, whole=False)
+        thumbs = (max(lo, filters.range_lo), min(hi, filters.range_hi))
+        shown = range_texts(*thumbs)
+        # A box left as shown keeps its thumb exactly: its 4 significant digits can round past the bound
+        # ("0.0632" for a max of 0.0631974), which used to refuse the Enter after typing only the other box.
+        low = thumbs[0] if intent.lo == shown[0] else validate.typed_number(
+            intent.lo, lo, hi, "Range min", kept=filters.range_lo, whole=False)
+        high = thumbs[1] if intent.hi == shown[1] else validate.typed_number(
+            intent.hi, lo, hi, "Range max", kept=filters.range_hi, whole=False)
         if low > high:
             raise validate.Rejected(f"Range: min {low:.4g} is above max {high:.4g}; nothing changed")
         filters.range_lo, filters.range_hi = float(low), float(high)
@@ -651,6 +666,7 @@ class Session:
 
     def on_set_range_feature(self, intent: i.SetRangeFeature) -> None:
         self.require(Permission.VIEW, "Filter")
+        self.state.typed_range = None
         name = validate.choice(intent.name, range_options(self.state), "Range on")
         filters = self.state.filters
         if name == NO_RANGE:
@@ -664,6 +680,7 @@ class Session:
 
     def on_set_range(self, intent: i.SetRange) -> None:
         self.require(Permission.VIEW, "Filter")
+        self.state.typed_range = None  # the thumbs moved: the boxes follow them
         filters = self.state.filters
         if filters.range_feature is None:
             raise validate.Rejected("Range: choose a feature in Range on first")

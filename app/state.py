@@ -70,6 +70,7 @@ class ClientState:
     # view
     color_by: str = "score"
     filters: FilterState = field(default_factory=FilterState)
+    typed_range: tuple[str, str] | None = None  # the Range min and max boxes as typed, until Enter
     mask: npt.NDArray[np.bool_] = field(default_factory=lambda: np.zeros(0, dtype=bool))
     ranked: npt.NDArray[np.intp] = field(default_factory=lambda: np.zeros(0, dtype=np.intp))  # grasps.order()
     density: str = DEFAULT_DENSITY

@@ -75,6 +75,12 @@ def number_text(value: float) -> str:
     return f"{int(value)}" if float(value).is_integer() else f"{value:.4g}"
 
 
+def range_texts(lo: float, hi: float) -> tuple[str, str]:
+    """What the Range min and max boxes show for the thumbs at ``lo`` and ``hi``. Rounded, they may
+    lie just outside the feature's bounds: a box sent back as shown means the thumb's exact value."""
+    return number_text(lo), number_text(hi)
+
+
 class InspectionPanel:
     """Planner settings, colour-by with its legend, filters with the count, and selection."""
 
@@ -156,6 +162,8 @@ class InspectionPanel:
         on_value(gui_range_feature, dispatch, lambda v: intents.SetRangeFeature(v))
         on_value(gui_range, dispatch, lambda v: intents.SetRange(v))
         on_submit(range_form, dispatch, lambda: intents.SetRangeTyped(gui_range_lo.value, gui_range_hi.value))
+        on_value(gui_range_lo, dispatch, lambda v: intents.TypeRange(v, gui_range_hi.value))
+        on_value(gui_range_hi, dispatch, lambda v: intents.TypeRange(gui_range_lo.value, v))
         on_value(gui_labels, dispatch, lambda v: intents.SetLabelFilter(v))
         on_value(gui_hide_prefiltered, dispatch, lambda v: intents.SetHidePrefiltered(v))
         on_value(gui_density, dispatch, lambda v: intents.SetDensity(v))
@@ -216,8 +224,9 @@ class InspectionPanel:
             lo = max(slider.min, filters.range_lo)
             hi = min(slider.max, filters.range_hi)
             show(self.gui.gui_range, (float(lo), float(hi)))
-            show(self.gui.gui_range_lo, number_text(lo))
-            show(self.gui.gui_range_hi, number_text(hi))
+            lo_text, hi_text = state.typed_range or range_texts(lo, hi)  # typed: kept until Enter
+            show(self.gui.gui_range_lo, lo_text)
+            show(self.gui.gui_range_hi, hi_text)
 
     def render_count(self, state: ClientState, drawn: int | None = None) -> None:
         grasps = state.grasps

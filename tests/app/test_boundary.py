@@ -13,6 +13,7 @@ from pathlib import Path
 import pytest
 
 from app.config import PlannerBounds, PlannerDefaults, ServeConfig
+from app.panels.inspection import number_text
 from app.scene_view import ViewStyle
 from app.server import GraspLabApp
 from labeling.store import LabelStore
@@ -196,6 +197,36 @@ def test_a_typed_seed_survives_a_refusal_elsewhere_until_re_plan(app: GraspLabAp
             note = session.inspection.gui.gui_plan_note
             await client.wait_until(lambda: "Sample 100 · seed 3: your Re-plan." in note.content)  # the plan is in
             assert session.state.seed == 3 and session.state.typed_planner is None and "Typed" not in note.content
+
+    run_async(run)
+
+
+def test_a_typed_range_min_survives_a_refusal_elsewhere_until_enter(app: GraspLabApp) -> None:
+    """Range min typed (no Enter yet), then a refused value re-renders the filters: the box keeps the
+    typing; Enter applies it, and the boxes then show the thumbs' values again. The max box, sent back
+    as shown ("0.0632" for a max of 0.0631974), keeps the exact max instead of being refused."""
+
+    async def run() -> None:
+        import contextlib
+
+        async with contextlib.AsyncExitStack() as stack:
+            client, session = await connect(app, stack)
+            await client.update("Range on", "dist_3d_euclidean")
+            await client.wait_until(lambda: session.state.filters.range_feature == "dist_3d_euclidean" and session.idle())
+            lo, hi = session.inspection.gui.gui_range.min, session.inspection.gui.gui_range.max
+            typed = f"{(lo + hi) / 2:.4f}"
+            assert float(number_text(hi)) > hi  # the premise: the max box shows a number past the bound
+            box = session.inspection.gui.gui_range_lo
+            await client.update("Range min", typed)
+            await client.wait_until(lambda: session.state.typed_range is not None and session.idle())
+            n = len(client.notifications)
+            await client.update("Colour by", "nonsense")  # refused: a notice, and every control re-rendered
+            await client.wait_until(lambda: len(client.notifications) > n and session.idle())
+            assert box.value == typed and session.state.filters.range_lo == lo
+            await client.send({"type": "GuiFormSubmitMessage", "uuid": box._impl.parent_container_id})  # Enter
+            await client.wait_until(lambda: session.state.filters.range_lo == float(typed) and session.idle())
+            assert session.state.typed_range is None and box.value == number_text(float(typed))
+            assert session.state.filters.range_hi == hi  # the max box, sent back as shown, kept its exact value
 
     run_async(run)
 
