@@ -5,6 +5,7 @@ leaves no session behind.
 
 from __future__ import annotations
 
+import threading
 import time
 from pathlib import Path
 
@@ -93,38 +94,48 @@ def test_sigterm_keeps_where_the_labeler_left_off(tmp_path: Path) -> None:
     assert resume is not None and resume.selected_key == shown[0]
 
 
-@pytest.mark.filterwarnings("ignore:Queued a GuiUpdateMessage on a closed connection")  # the job draws for a gone client
-def test_shutdown_waits_for_a_session_its_client_left_mid_job(app: GraspLabApp) -> None:
-    """A client leaves while its session applies a job; the server is stopped only once that job is done,
-    so the job's last drawing still reaches a running event loop (it used to raise "Event loop is closed")."""
-    import threading
-
-    url = f"http://127.0.0.1:{app.port}"
-    started, release, done = threading.Event(), threading.Event(), threading.Event()
-    errors: list[BaseException] = []
+def leave_during_a_job(app: GraspLabApp, then) -> tuple[object, threading.Event]:
+    """A raw client connects; its session starts a job (on the session's thread, under its lock, as
+    a finished plan or sim does) that waits for the returned event, then calls ``then(session)``.
+    The client leaves while the job waits; returns once its disconnect handler is closing the session."""
+    started, release = threading.Event(), threading.Event()
     held: list = []
 
-    def job() -> None:  # runs on the session's thread, under its lock, as a finished plan or sim does
+    def job() -> None:
         started.set()
         release.wait(60.0)
-        try:
-            held[0].scene_panel.gui.gui_filtered.value = not held[0].scene_panel.gui.gui_filtered.value
-        except Exception as exc:  # recorded for the assertion below
-            errors.append(exc)
-        done.set()
+        then(held[0])
 
     async def run() -> None:
-        async with RawViserClient(url) as client:
+        async with RawViserClient(f"http://127.0.0.1:{app.port}") as client:
             await client.wait_until(lambda: bool(app.sessions) and next(iter(app.sessions.values())).state.grasps is not None)
             held.append(next(iter(app.sessions.values())))
             held[0]._later(job)
             await client.wait_until(started.is_set)
 
-    run_async(run)  # the client has gone; its disconnect handler now waits for the job
+    run_async(run)
     deadline = time.monotonic() + 30.0
     while app.sessions and time.monotonic() < deadline:
         time.sleep(0.05)
     assert not app.sessions
+    return held[0], release
+
+
+@pytest.mark.filterwarnings("ignore:Queued a GuiUpdateMessage on a closed connection")  # the job draws for a gone client
+def test_shutdown_waits_for_a_session_its_client_left_mid_job(app: GraspLabApp) -> None:
+    """A client leaves while its session applies a job; the server is stopped only once that job is done,
+    so the job's last drawing still reaches a running event loop (it used to raise "Event loop is closed")."""
+    done = threading.Event()
+    errors: list[BaseException] = []
+
+    def draw(session) -> None:
+        try:
+            session.scene_panel.gui.gui_filtered.value = not session.scene_panel.gui.gui_filtered.value
+        except Exception as exc:  # recorded for the assertion below
+            errors.append(exc)
+        done.set()
+
+    session, release = leave_during_a_job(app, draw)
     closer = threading.Thread(target=app.close)
     closer.start()
     closer.join(1.0)
@@ -133,15 +144,13 @@ def test_shutdown_waits_for_a_session_its_client_left_mid_job(app: GraspLabApp) 
     closer.join(60.0)
     assert not closer.is_alive() and done.is_set()
     assert errors == []
-    assert held[0].wait_closed(0.0)
+    assert session.wait_closed(0.0)
 
 
 @pytest.mark.filterwarnings("ignore:Queued a .* on a closed connection")  # the replay's first frame, for a gone client
 def test_a_replay_started_by_the_last_job_of_a_leaving_client_is_stopped(app: GraspLabApp) -> None:
     """The job being applied when the client leaves starts a replay (a sim that finished with Space);
     closing the session waits for that job, then stops the replay and its thread."""
-    import threading
-
     from sim.execute import execute_grasp
     from sim.world import build_world
     from tests.sim.conftest import BOX, top_down_grasp
@@ -150,30 +159,14 @@ def test_a_replay_started_by_the_last_job_of_a_leaving_client_is_stopped(app: Gr
     with build_world(box_scene()) as world:
         trace = execute_grasp(world, top_down_grasp(0.0, 0.0, BOX / 2), BOX + 0.02, mode="floating", record=True).trace
     assert trace is not None
-    url = f"http://127.0.0.1:{app.port}"
-    started, release = threading.Event(), threading.Event()
-    held: list = []
 
-    def job() -> None:  # on the session's thread, under its lock
-        started.set()
-        release.wait(60.0)
-        player = held[0].sim.player
-        player.load(trace)
-        player.speed = 0.05  # a frame every 0.67 s: the replay would outlast the session
-        player.play()
+    def replay(session) -> None:
+        session.sim.player.load(trace)
+        session.sim.player.speed = 0.05  # a frame every 0.67 s: the replay would outlast the session
+        session.sim.player.play()
 
-    async def run() -> None:
-        async with RawViserClient(url) as client:
-            await client.wait_until(lambda: bool(app.sessions) and next(iter(app.sessions.values())).state.grasps is not None)
-            held.append(next(iter(app.sessions.values())))
-            held[0]._later(job)
-            await client.wait_until(started.is_set)
-
-    run_async(run)  # the client has gone while the job waits
-    deadline = time.monotonic() + 30.0
-    while app.sessions and time.monotonic() < deadline:  # its disconnect handler is closing the session
-        time.sleep(0.05)
+    session, release = leave_during_a_job(app, replay)
     release.set()
-    assert held[0].wait_closed(60.0)
-    player = held[0].sim.player
+    assert session.wait_closed(60.0)
+    player = session.sim.player
     assert player._thread is not None and not player._thread.is_alive() and not player.playing
