@@ -122,6 +122,11 @@ TITLES = {  # notification title of a failed intent
 }
 
 
+def typed_texts(first: object, second: object) -> tuple[str, str] | None:
+    """Two boxes' texts as typed, kept until they are applied (None unless both are text)."""
+    return (first, second) if isinstance(first, str) and isinstance(second, str) else None
+
+
 class Session:
     """The controller of one connected browser."""
 
@@ -471,8 +476,7 @@ class Session:
         """Keep the typed sample size and seed (until Re-plan) and echo them under Re-plan (a refused
         value: no echo; Re-plan says why). Kept, they survive any re-render of the boxes before Re-plan."""
         self.require(Permission.VIEW, "Planner settings")
-        texts = (intent.sample_size, intent.seed)
-        self.state.typed_planner = texts if all(isinstance(text, str) for text in texts) else None  # type: ignore[assignment]
+        self.state.typed_planner = typed_texts(intent.sample_size, intent.seed)
         self.inspection.render_plan_note(self.state, self._typed_wanted())
 
     def _typed_wanted(self) -> tuple[int, int] | None:
@@ -631,9 +635,8 @@ class Session:
         """Keep the typed Range min and max until Enter, so a re-render of the filters (another
         labeler's label, say) does not put the thumbs' values back under the typing."""
         self.require(Permission.VIEW, "Filter")
-        texts = (intent.lo, intent.hi)
-        typed = self.state.filters.range_feature is not None and all(isinstance(text, str) for text in texts)
-        self.state.typed_range = texts if typed else None  # type: ignore[assignment]
+        texts = typed_texts(intent.lo, intent.hi)
+        self.state.typed_range = texts if self.state.filters.range_feature is not None else None
 
     def on_set_range_typed(self, intent: i.SetRangeTyped) -> None:
         self.state.typed_range = None  # applied, or refused: the boxes show the thumbs' values again

@@ -8,20 +8,16 @@ import threading
 import viser
 
 from app.replay import ReplayPlayer
-from sim.execute import execute_grasp
-from sim.world import build_world
 from tests.app.browser import free_port
 from tests.app.raw_client import RawViserClient, run_async
-from tests.sim.conftest import BOX, top_down_grasp
-from tests.utils import box_scene
+from tests.sim.conftest import floating_box_trace
 
 SLOW = 0.05  # playback speed: a frame every 0.67 s, so a pause alone leaves the thread waiting
 
 
 def test_stop_ends_the_playing_thread_and_no_frame_follows() -> None:
-    with build_world(box_scene()) as world:
-        trace = execute_grasp(world, top_down_grasp(0.0, 0.0, BOX / 2), BOX + 0.02, mode="floating", record=True).trace
-    assert trace is not None and trace.n_frames > 3
+    trace = floating_box_trace()
+    assert trace.n_frames > 3
     server = viser.ViserServer(host="127.0.0.1", port=free_port(), verbose=False)
     frames: list[int] = []
     advanced = threading.Event()

@@ -151,14 +151,9 @@ def test_shutdown_waits_for_a_session_its_client_left_mid_job(app: GraspLabApp) 
 def test_a_replay_started_by_the_last_job_of_a_leaving_client_is_stopped(app: GraspLabApp) -> None:
     """The job being applied when the client leaves starts a replay (a sim that finished with Space);
     closing the session waits for that job, then stops the replay and its thread."""
-    from sim.execute import execute_grasp
-    from sim.world import build_world
-    from tests.sim.conftest import BOX, top_down_grasp
-    from tests.utils import box_scene
+    from tests.sim.conftest import floating_box_trace
 
-    with build_world(box_scene()) as world:
-        trace = execute_grasp(world, top_down_grasp(0.0, 0.0, BOX / 2), BOX + 0.02, mode="floating", record=True).trace
-    assert trace is not None
+    trace = floating_box_trace()
 
     def replay(session) -> None:
         session.sim.player.load(trace)

@@ -9,6 +9,7 @@ import pytest
 
 from core.scene import Scene, SceneObject
 from core.transforms import look_at, make_transform
+from sim.trace import SimTrace
 from sim.world import World, build_world
 from tests.utils import box_scene, small_K
 
@@ -20,6 +21,16 @@ NEAR, FAR = 0.05, 3.0  # m, renderer clip planes
 def top_down_grasp(x: float, y: float, z: float) -> np.ndarray:
     """(4, 4) a top-down grasp with its centre at (x, y, z), closing along world y."""
     return make_transform(TOP_DOWN, [x, y, z])
+
+
+def floating_box_trace() -> SimTrace:
+    """The recorded trace of a floating-gripper grasp across the 5 cm cube, 1 cm open on each side."""
+    from sim.execute import execute_grasp
+
+    with build_world(box_scene()) as world:
+        trace = execute_grasp(world, top_down_grasp(0.0, 0.0, BOX / 2), BOX + 0.02, mode="floating", record=True).trace
+    assert trace is not None
+    return trace
 
 
 @pytest.fixture(scope="module")
